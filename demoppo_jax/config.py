@@ -1,0 +1,255 @@
+"""Frozen configuration dataclasses handed to the library (Hydra lives in ``experiments/``).
+
+Every field is documented; ``validate()`` raises ``ConfigError`` naming the bad value and what
+is allowed, before anything is compiled or written.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+
+class ConfigError(ValueError):
+    """A configuration value is out of its allowed range."""
+
+
+def _check(cond: bool, msg: str) -> None:
+    if not cond:
+        raise ConfigError(msg)
+
+
+@dataclasses.dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyperparameters. Defaults are the paper's Table 2 (SpinningUp-style PPO).
+
+    Table 2 mapping: policy lr 3e-4 -> ``policy_lr``; value lr 1e-3 -> ``value_lr``; gamma
+    0.99 -> ``gamma``; lambda 0.97 -> ``gae_lambda``; clip 0.2 -> ``clip_eps``; target KL 0.01
+    -> ``target_kl`` (policy updates stop once approx-KL > 1.5 x target); "update interval 40"
+    -> ``update_epochs`` = 40 gradient passes over each collected batch (policy and value).
+    """
+
+    num_envs: int = 4  # parallel envs per seed
+    unroll_length: int = 1000  # env steps per env per epoch; batch |E| = num_envs * unroll_length
+    num_minibatches: int = 1  # minibatches per pass over the batch (1 = full-batch iterations)
+    update_epochs: int = 40  # passes over the batch per epoch (Table 2 "update interval")
+    policy_lr: float = 3e-4  # Adam step size of the policy
+    value_lr: float = 1e-3  # Adam step size of the value function
+    gamma: float = 0.99  # discount
+    gae_lambda: float = 0.97  # GAE lambda
+    clip_eps: float = 0.2  # PPO ratio clip
+    target_kl: float = 0.01  # early-stop policy updates when approx KL > 1.5 * target; 0 = off
+    entropy_coef: float = 0.0  # entropy bonus weight
+    max_grad_norm: float = 0.5  # global-norm gradient clipping (both optimizers); 0 = off
+    reward_scaling: float = 1.0  # rewards are multiplied by this before GAE
+    normalize_observations: bool = True  # running mean/std normaliser inside the networks
+    normalize_advantages: bool = True  # advantages standardised over the batch
+    policy_hidden: tuple[int, ...] = (64, 64)  # policy MLP widths
+    value_hidden: tuple[int, ...] = (64, 64)  # value MLP widths
+    activation: str = "tanh"  # tanh | relu | swish | elu
+    action_transform: str = "clip"  # clip: Gaussian clipped to [-1,1]; tanh: squashed Gaussian
+    init_log_std: float = -0.5  # initial state-independent log std
+
+    @property
+    def batch_size(self) -> int:
+        return self.num_envs * self.unroll_length
+
+    def validate(self) -> None:
+        for name in ("num_envs", "unroll_length", "num_minibatches", "update_epochs"):
+            v = getattr(self, name)
+            _check(isinstance(v, int) and v >= 1, f"ppo.{name} must be an integer >= 1, got {v!r}")
+        _check(
+            self.batch_size % self.num_minibatches == 0,
+            f"ppo.num_envs * ppo.unroll_length = {self.batch_size} must be divisible by "
+            f"ppo.num_minibatches = {self.num_minibatches}",
+        )
+        for name in ("policy_lr", "value_lr"):
+            v = getattr(self, name)
+            _check(v > 0 and math.isfinite(v), f"ppo.{name} must be > 0, got {v!r}")
+        for name in ("gamma", "gae_lambda"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 1.0, f"ppo.{name} must be in [0, 1], got {v!r}")
+        _check(self.clip_eps > 0, f"ppo.clip_eps must be > 0, got {self.clip_eps!r}")
+        for name in ("target_kl", "entropy_coef", "max_grad_norm"):
+            v = getattr(self, name)
+            _check(v >= 0 and math.isfinite(v), f"ppo.{name} must be >= 0, got {v!r}")
+        _check(self.reward_scaling > 0, f"ppo.reward_scaling must be > 0, got {self.reward_scaling}")
+        _check(
+            self.activation in ("tanh", "relu", "swish", "elu"),
+            f"ppo.activation must be one of tanh, relu, swish, elu; got {self.activation!r}",
+        )
+        _check(
+            self.action_transform in ("clip", "tanh"),
+            f"ppo.action_transform must be 'clip' or 'tanh', got {self.action_transform!r}",
+        )
+        for name in ("policy_hidden", "value_hidden"):
+            v = getattr(self, name)
+            _check(
+                len(v) >= 1 and all(isinstance(h, int) and h >= 1 for h in v),
+                f"ppo.{name} must be a non-empty list of positive widths, got {v!r}",
+            )
+
+
+@dataclasses.dataclass(frozen=True)
+class LfDConfig:
+    """Demonstration guidance (paper section III): K-means over E, D_p selection, eq. 5 term."""
+
+    ratio: float = 0.0  # demo frames sampled per epoch as a fraction of |E|; 0 disables LfD
+    demos: str | None = None  # dataset path; None -> demos/<env>/expert.npz
+    num_clusters: int = 8  # K for the K-means over E's observations
+    num_action_clusters: int | None = None  # K for E's actions; None -> num_clusters
+    threshold_mode: str = "quantile"  # quantile: H = q-quantile of E's own distances; absolute
+    threshold: float = 0.9  # q in (0, 1] (quantile mode) or H in normalised units (absolute)
+    kmeans_iters: int = 25  # Lloyd iteration cap
+    kmeans_tol: float = 1e-4  # stop when the largest centroid shift is below this
+    kmeans_init: str = "kmeans++"  # kmeans++ | random
+    kmeans_max_points: int = 8192  # K-means runs on a uniform subsample of E of at most this size
+    stop_epoch: int = 100  # guidance is switched off from this epoch on (paper: "after several")
+    schedule: str = "constant"  # ratio schedule while on: constant | linear | exponential
+    decay: float = 0.97  # per-epoch factor of the exponential schedule
+    advantage: str = "td"  # D_p advantage: td (critic 1-step TD) | td_positive | constant
+    advantage_constant: float = 1.0  # advantage given to every D_p frame in 'constant' mode
+    coef: float = 1.0  # weight of the D_p term in the policy loss
+
+    @property
+    def enabled(self) -> bool:
+        return self.ratio > 0
+
+    def validate(self, batch_size: int | None = None) -> None:
+        _check(
+            isinstance(self.ratio, (int, float)) and 0.0 <= self.ratio <= 1.0,
+            f"lfd.ratio must be in [0, 1], got {self.ratio!r}",
+        )
+        for name in ("num_clusters", "num_action_clusters"):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            _check(isinstance(v, int) and v >= 1, f"lfd.{name} must be an integer >= 1, got {v!r}")
+            if batch_size is not None:
+                _check(
+                    v <= min(batch_size, self.kmeans_max_points),
+                    f"lfd.{name} = {v} is larger than the points K-means sees "
+                    f"(min(batch {batch_size}, lfd.kmeans_max_points {self.kmeans_max_points}))",
+                )
+        _check(
+            self.threshold_mode in ("quantile", "absolute"),
+            f"lfd.threshold_mode must be 'quantile' or 'absolute', got {self.threshold_mode!r}",
+        )
+        if self.threshold_mode == "quantile":
+            _check(
+                0.0 < self.threshold <= 1.0,
+                f"lfd.threshold must be in (0, 1] in quantile mode, got {self.threshold!r}",
+            )
+        else:
+            _check(self.threshold > 0, f"lfd.threshold must be > 0, got {self.threshold!r}")
+        _check(
+            isinstance(self.kmeans_iters, int) and self.kmeans_iters >= 1,
+            f"lfd.kmeans_iters must be an integer >= 1, got {self.kmeans_iters!r}",
+        )
+        _check(self.kmeans_tol >= 0, f"lfd.kmeans_tol must be >= 0, got {self.kmeans_tol!r}")
+        _check(
+            self.kmeans_init in ("kmeans++", "random"),
+            f"lfd.kmeans_init must be 'kmeans++' or 'random', got {self.kmeans_init!r}",
+        )
+        _check(
+            isinstance(self.kmeans_max_points, int) and self.kmeans_max_points >= 1,
+            f"lfd.kmeans_max_points must be an integer >= 1, got {self.kmeans_max_points!r}",
+        )
+        _check(
+            isinstance(self.stop_epoch, int) and self.stop_epoch >= 0,
+            f"lfd.stop_epoch must be an integer >= 0, got {self.stop_epoch!r}",
+        )
+        _check(
+            self.schedule in ("constant", "linear", "exponential"),
+            f"lfd.schedule must be constant, linear or exponential; got {self.schedule!r}",
+        )
+        _check(0.0 < self.decay <= 1.0, f"lfd.decay must be in (0, 1], got {self.decay!r}")
+        _check(
+            self.advantage in ("td", "td_positive", "constant"),
+            f"lfd.advantage must be td, td_positive or constant; got {self.advantage!r}",
+        )
+        _check(self.coef >= 0, f"lfd.coef must be >= 0, got {self.coef!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """One training run (possibly several vmapped seeds / LfD ratios)."""
+
+    env: str = "hopper"  # registered env name (envs.names())
+    env_overrides: tuple[tuple[str, Any], ...] = ()  # (key, value) pairs for envs.make
+    episode_length: int | None = None  # time limit; None -> the env's default
+    total_steps: int = 200_000  # env steps per seed (rounded up to whole chunks)
+    epochs_per_chunk: int = 5  # epochs per compiled lax.scan chunk (host loop granularity)
+    seed: int = 0  # base seed; run i uses seed + i
+    seeds: int = 1  # independent seeds trained in one vmapped program
+    lfd_sweep: tuple[float, ...] = ()  # optional extra lfd.ratio values vmapped with the seeds
+    num_eval_envs: int = 4  # deterministic-policy eval episodes between chunks (0 = off)
+    num_devices: int = 1  # data-parallel devices (envs sharded over a 1-D mesh)
+    ppo: PPOConfig = dataclasses.field(default_factory=PPOConfig)
+    lfd: LfDConfig = dataclasses.field(default_factory=LfDConfig)
+
+    @property
+    def ratios(self) -> tuple[float, ...]:
+        """LfD ratio of each vmapped run (seed-major: seeds x ratios)."""
+        return self.lfd_sweep or (self.lfd.ratio,)
+
+    @property
+    def num_runs(self) -> int:
+        return self.seeds * len(self.ratios)
+
+    @property
+    def steps_per_epoch(self) -> int:
+        return self.ppo.batch_size
+
+    @property
+    def num_epochs(self) -> int:
+        e = max(1, math.ceil(self.total_steps / self.steps_per_epoch))
+        c = self.chunk_epochs
+        return math.ceil(e / c) * c
+
+    @property
+    def chunk_epochs(self) -> int:
+        e = max(1, math.ceil(self.total_steps / self.steps_per_epoch))
+        return min(self.epochs_per_chunk, e)
+
+    def validate(self) -> None:
+        _check(
+            isinstance(self.total_steps, int) and self.total_steps >= 1,
+            f"total_steps must be an integer >= 1, got {self.total_steps!r}",
+        )
+        for name in ("epochs_per_chunk", "seeds", "num_devices"):
+            v = getattr(self, name)
+            _check(isinstance(v, int) and v >= 1, f"{name} must be an integer >= 1, got {v!r}")
+        _check(
+            isinstance(self.num_eval_envs, int) and self.num_eval_envs >= 0,
+            f"num_eval_envs must be an integer >= 0, got {self.num_eval_envs!r}",
+        )
+        _check(
+            self.episode_length is None or self.episode_length >= 1,
+            f"episode_length must be >= 1, got {self.episode_length!r}",
+        )
+        self.ppo.validate()
+        _check(
+            self.ppo.num_envs % self.num_devices == 0,
+            f"ppo.num_envs = {self.ppo.num_envs} must be divisible by num_devices = "
+            f"{self.num_devices}",
+        )
+        for r in self.lfd_sweep:
+            _check(0.0 <= r <= 1.0, f"lfd_sweep values must be in [0, 1], got {r!r}")
+        self.lfd.validate(self.ppo.batch_size)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        d = dict(d)
+        ppo = dict(d.pop("ppo", {}))
+        for k in ("policy_hidden", "value_hidden"):
+            if k in ppo:
+                ppo[k] = tuple(ppo[k])
+        lfd = dict(d.pop("lfd", {}))
+        d["env_overrides"] = tuple(tuple(kv) for kv in d.get("env_overrides", ()))
+        d["lfd_sweep"] = tuple(d.get("lfd_sweep", ()))
+        return cls(ppo=PPOConfig(**ppo), lfd=LfDConfig(**lfd), **d)

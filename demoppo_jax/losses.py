@@ -1,0 +1,78 @@
+"""PPO losses and the demonstration term of eq. 5. Pure functions of (params, normaliser, data)."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from demoppo_jax.lfd import DpBatch
+
+
+@struct.dataclass
+class PPOBatch:
+    obs: jax.Array  # [N, obs_size]
+    raw_action: jax.Array  # [N, action_size]
+    log_prob: jax.Array  # [N] log pi_old(raw_action | obs)
+    advantage: jax.Array  # [N] (normalised) GAE advantages
+    target: jax.Array  # [N] value targets
+
+
+def lfd_term(policy_params, normalizer, dp: DpBatch, networks) -> tuple[jax.Array, jax.Array]:
+    """Eq. 5's demonstration term as a loss: -(1/|D_p|) sum_{D_p} A(s,a) log pi(a|s).
+
+    Masked frames do not contribute; with no frame selected the term is exactly 0.
+    Returns (term, mean log-prob over the selected frames).
+    """
+    mean, log_std = networks.dist_params(policy_params, normalizer, dp.obs)
+    logp = networks.raw_log_prob(dp.raw_action, mean, log_std)
+    n = jnp.maximum(jnp.sum(dp.mask), 1.0)
+    term = -jnp.sum(dp.mask * dp.advantage * logp) / n
+    return term, jnp.sum(dp.mask * logp) / n
+
+
+def policy_loss(
+    policy_params,
+    normalizer,
+    batch: PPOBatch,
+    dp: DpBatch | None,
+    *,
+    networks,
+    clip_eps: float,
+    entropy_coef: float,
+    lfd_coef: float = 1.0,
+) -> tuple[jax.Array, dict[str, jax.Array]]:
+    """Clipped-surrogate PPO loss on E, minus the entropy bonus, plus ``lfd_coef`` x eq. 5 term."""
+    mean, log_std = networks.dist_params(policy_params, normalizer, batch.obs)
+    logp = networks.raw_log_prob(batch.raw_action, mean, log_std)
+    log_ratio = logp - batch.log_prob
+    ratio = jnp.exp(log_ratio)
+    surr = jnp.minimum(
+        ratio * batch.advantage, jnp.clip(ratio, 1.0 - clip_eps, 1.0 + clip_eps) * batch.advantage
+    )
+    ppo = -jnp.mean(surr)
+    entropy = jnp.mean(networks.entropy(log_std))
+    loss = ppo - entropy_coef * entropy
+    metrics = {
+        "train/policy_loss": ppo,
+        "train/entropy": entropy,
+        # k3 estimator of KL(pi_old || pi): non-negative, unbiased.
+        "train/approx_kl": jnp.mean(ratio - 1.0 - log_ratio),
+        "train/clip_frac": jnp.mean((jnp.abs(ratio - 1.0) > clip_eps).astype(jnp.float32)),
+    }
+    if dp is not None:
+        term, dp_logp = lfd_term(policy_params, normalizer, dp, networks)
+        loss = loss + lfd_coef * term
+        metrics["lfd/loss"] = term
+        metrics["lfd/dp_logprob"] = dp_logp
+        metrics["lfd/loss_share"] = jnp.abs(lfd_coef * term) / (
+            jnp.abs(ppo) + jnp.abs(lfd_coef * term) + 1e-8
+        )
+    return loss, metrics
+
+
+def value_loss(value_params, normalizer, batch: PPOBatch, *, networks):
+    """0.5 * mean squared error to the GAE value targets."""
+    v = networks.value_apply(value_params, normalizer, batch.obs)
+    loss = 0.5 * jnp.mean((v - batch.target) ** 2)
+    return loss, {"train/value_loss": loss}

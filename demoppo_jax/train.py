@@ -1,0 +1,339 @@
+"""The trainer: a pure ``make_train(config)`` factory (PureJaxRL / Brax style).
+
+One *epoch* (rollout scan, normaliser update, GAE, K-means + D_p selection, every SGD
+iteration) is one traced function; ``epochs_per_chunk`` epochs run in a ``lax.scan`` chunk,
+vmapped over runs (seeds x LfD ratios) and jitted once. The host loop in ``experiments/``
+evaluates, logs and checkpoints between chunks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from brax.training.acme import running_statistics
+from flax import struct
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+import envs as envs_registry
+from demoppo_jax import acting, lfd, losses
+from demoppo_jax.config import TrainConfig
+from demoppo_jax.gae import compute_gae
+from demoppo_jax.networks import make_networks
+
+
+@struct.dataclass
+class TrainingState:
+    """Everything a run needs to continue; checkpointed whole."""
+
+    policy_params: Any
+    value_params: Any
+    policy_opt_state: Any
+    value_opt_state: Any
+    normalizer: running_statistics.RunningStatisticsState
+    env_state: Any  # batched brax State of the training envs
+    key: jax.Array
+    epoch: jax.Array  # int32 epochs completed
+    lfd_ratio: jax.Array  # [] this run's base demonstration ratio (vmappable sweep axis)
+
+
+def _finite(tree) -> jax.Array:
+    leaves = [jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(tree) if jnp.issubdtype(x.dtype, jnp.inexact)]
+    return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
+
+
+def _optimizer(lr: float, max_grad_norm: float):
+    tx = optax.adam(lr)
+    return optax.chain(optax.clip_by_global_norm(max_grad_norm), tx) if max_grad_norm > 0 else tx
+
+
+@dataclasses.dataclass(frozen=True)
+class Trainer:
+    """What ``make_train`` returns. All callables are pure; the jitted ones are cached here."""
+
+    config: TrainConfig
+    env: Any  # batched envs.TrainingEnv
+    networks: Any
+    demos: lfd.DemoFrames | None
+    dp_capacity: int
+    mesh: Mesh | None
+
+    # ----- pure, single-run functions ---------------------------------------------------
+    def init(self, key: jax.Array, lfd_ratio: float | jax.Array | None = None) -> TrainingState:
+        cfg = self.config.ppo
+        key, k_net, k_env = jax.random.split(key, 3)
+        pp, vp = self.networks.init(k_net)
+        ptx, vtx = self._optimizers()
+        env_state = self.env.reset(jax.random.split(k_env, cfg.num_envs))
+        ratio = self.config.lfd.ratio if lfd_ratio is None else lfd_ratio
+        return TrainingState(
+            policy_params=pp,
+            value_params=vp,
+            policy_opt_state=ptx.init(pp),
+            value_opt_state=vtx.init(vp),
+            normalizer=self.networks.init_normalizer(),
+            env_state=env_state,
+            key=key,
+            epoch=jnp.zeros((), jnp.int32),
+            lfd_ratio=jnp.asarray(ratio, jnp.float32),
+        )
+
+    def _optimizers(self):
+        c = self.config.ppo
+        return _optimizer(c.policy_lr, c.max_grad_norm), _optimizer(c.value_lr, c.max_grad_norm)
+
+    def epoch(self, ts: TrainingState, demos: lfd.DemoFrames | None = None):
+        """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars)."""
+        cfg, net = self.config.ppo, self.networks
+        key, k_roll, k_lfd, k_sgd = jax.random.split(ts.key, 4)
+
+        # COLLECT TRAJECTORIES
+        env_state, traj = acting.unroll(
+            self.env, net, ts.policy_params, ts.normalizer, ts.env_state, k_roll, cfg.unroll_length
+        )
+        env_state = self._constrain_envs(env_state)
+
+        # UPDATE THE NORMALISER, RE-EVALUATE pi_old AND V UNDER IT
+        normalizer = ts.normalizer
+        if cfg.normalize_observations:
+            normalizer = running_statistics.update(normalizer, traj.obs)
+        mean, log_std = net.dist_params(ts.policy_params, normalizer, traj.obs)
+        logp_old = net.raw_log_prob(traj.raw_action, mean, log_std)
+        values = net.value_apply(ts.value_params, normalizer, traj.obs)
+        next_values = net.value_apply(ts.value_params, normalizer, traj.next_obs)
+
+        # GAE
+        rewards = traj.reward * cfg.reward_scaling
+        adv, target = compute_gae(
+            rewards, values, next_values, traj.termination, traj.done, cfg.gamma, cfg.gae_lambda
+        )
+        if cfg.normalize_advantages:
+            adv_n = (adv - jnp.mean(adv)) / (jnp.std(adv) + 1e-8)
+        else:
+            adv_n = adv
+        flat = lambda x: x.reshape((-1,) + x.shape[2:])  # noqa: E731  [T, B, ...] -> [T*B, ...]
+        batch = losses.PPOBatch(
+            obs=flat(traj.obs),
+            raw_action=flat(traj.raw_action),
+            log_prob=flat(logp_old),
+            advantage=flat(adv_n),
+            target=flat(target),
+        )
+
+        # DEMONSTRATION GUIDANCE: K-MEANS OVER E, D_p SELECTION
+        metrics: dict[str, jax.Array] = {}
+        dp = None
+        if demos is not None:
+            ratio = lfd.scheduled_ratio(self.config.lfd, ts.lfd_ratio, ts.epoch)
+            td = rewards + cfg.gamma * (1.0 - traj.termination) * next_values - values
+            dp, lfd_metrics = lfd.build_dp_batch(
+                k_lfd, self.config.lfd, net, ts.value_params, normalizer, batch.obs,
+                flat(traj.action), demos, self.dp_capacity, ratio, jnp.mean(td), jnp.std(td) + 1e-8,
+                cfg.gamma, cfg.reward_scaling,
+            )  # fmt: skip
+            metrics.update(lfd_metrics)
+
+        # SGD: update_epochs passes x num_minibatches steps, policy steps masked after KL stop
+        (pp, vp, popt, vopt, stopped), sgd_metrics = self._sgd(ts, normalizer, batch, dp, k_sgd)
+
+        # METRICS
+        n_done = jnp.sum(traj.done)
+        metrics.update({k: jnp.mean(v) for k, v in sgd_metrics.items() if k != "train/updated"})
+        metrics.update(
+            {
+                "train/policy_updates": jnp.sum(sgd_metrics["train/updated"]),
+                "train/kl_stopped": stopped.astype(jnp.float32),
+                "train/approx_kl_last": sgd_metrics["train/approx_kl"][-1],
+                "train/episodes": n_done,
+                "train/episode_return": jnp.where(
+                    n_done > 0, jnp.sum(traj.done * traj.episode_return) / n_done, jnp.nan
+                ),
+                "train/episode_length": jnp.where(
+                    n_done > 0, jnp.sum(traj.done * traj.episode_length) / n_done, jnp.nan
+                ),
+                "train/reward_mean": jnp.mean(traj.reward),
+                "train/value_mean": jnp.mean(values),
+                "train/log_std_mean": jnp.mean(log_std),
+                "health/finite_params": _finite((pp, vp)).astype(jnp.float32),
+                "health/finite_loss": jnp.isfinite(
+                    metrics["train/policy_loss"] + metrics["train/value_loss"]
+                ).astype(jnp.float32),
+                "health/finite_obs": _finite(traj.obs).astype(jnp.float32),
+            }
+        )
+        new = ts.replace(
+            policy_params=pp,
+            value_params=vp,
+            policy_opt_state=popt,
+            value_opt_state=vopt,
+            normalizer=normalizer,
+            env_state=env_state,
+            key=key,
+            epoch=ts.epoch + 1,
+        )
+        return new, metrics
+
+    def _sgd(self, ts: TrainingState, normalizer, batch: losses.PPOBatch, dp, key):
+        cfg, net = self.config.ppo, self.networks
+        ptx, vtx = self._optimizers()
+        n_mb = cfg.num_minibatches
+        p_loss = functools.partial(
+            losses.policy_loss, networks=net, clip_eps=cfg.clip_eps,
+            entropy_coef=cfg.entropy_coef, lfd_coef=self.config.lfd.coef,
+        )  # fmt: skip
+        v_loss = functools.partial(losses.value_loss, networks=net)
+        kl_limit = 1.5 * cfg.target_kl
+
+        def minibatch_step(carry, data):
+            pp, vp, popt, vopt, stopped = carry
+            mb, dp_mb = data
+            (_, pm), pg = jax.value_and_grad(p_loss, has_aux=True)(pp, normalizer, mb, dp_mb)
+            if cfg.target_kl > 0:
+                stopped = stopped | (pm["train/approx_kl"] > kl_limit)
+            upd, new_popt = ptx.update(pg, popt, pp)
+            new_pp = optax.apply_updates(pp, upd)
+            keep = lambda old, new: jax.tree.map(lambda o, n: jnp.where(stopped, o, n), old, new)  # noqa: E731
+            pp, popt = keep(pp, new_pp), keep(popt, new_popt)
+            (_, vm), vg = jax.value_and_grad(v_loss, has_aux=True)(vp, normalizer, mb)
+            upd, vopt = vtx.update(vg, vopt, vp)
+            vp = optax.apply_updates(vp, upd)
+            return (pp, vp, popt, vopt, stopped), {**pm, **vm, "train/updated": 1.0 - stopped}
+
+        def split(tree, k):
+            if n_mb == 1:
+                return jax.tree.map(lambda x: x[None], tree)
+            n = jax.tree.leaves(tree)[0].shape[0]
+            perm = jax.random.permutation(k, n)
+            return jax.tree.map(lambda x: x[perm].reshape((n_mb, n // n_mb) + x.shape[1:]), tree)
+
+        def one_pass(carry, k):
+            kb, kd = jax.random.split(k)
+            data = (split(batch, kb), None if dp is None else split(dp, kd))
+            return jax.lax.scan(minibatch_step, carry, data)
+
+        carry = (ts.policy_params, ts.value_params, ts.policy_opt_state, ts.value_opt_state,
+                 jnp.array(False))  # fmt: skip
+        carry, metrics = jax.lax.scan(one_pass, carry, jax.random.split(key, cfg.update_epochs))
+        return carry, jax.tree.map(lambda x: x.reshape(-1), metrics)
+
+    def _constrain_envs(self, env_state):
+        if self.mesh is None:
+            return env_state
+        spec = NamedSharding(self.mesh, PartitionSpec("data"))
+        return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, spec), env_state)
+
+    def run_epochs(self, ts: TrainingState, demos, num_epochs: int):
+        """``num_epochs`` epochs of one run in a lax.scan; metrics stacked [num_epochs]."""
+        return jax.lax.scan(lambda s, _: self.epoch(s, demos), ts, None, length=num_epochs)
+
+    def train(self, key: jax.Array, lfd_ratio: float | jax.Array | None = None):
+        """Pure full training of one run: ``jax.jit(jax.vmap(trainer.train))(keys)`` works."""
+        ts = self.init(key, lfd_ratio)
+        return self.run_epochs(ts, self.demos, self.config.num_epochs)
+
+    def evaluate_one(self, policy_params, normalizer, key):
+        return acting.evaluate(
+            self.env, self.networks, policy_params, normalizer, key,
+            self.config.num_eval_envs, self.env.episode_length,
+        )  # fmt: skip
+
+    # ----- batched, jitted entry points (runs axis first) -------------------------------
+    def run_keys(self) -> jax.Array:
+        """Per-run PRNG keys: run (seed i, ratio j) uses PRNGKey(seed + i)."""
+        seeds = np.repeat(np.arange(self.config.seeds) + self.config.seed, len(self.config.ratios))
+        return jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])
+
+    def run_ratios(self) -> jax.Array:
+        return jnp.asarray(np.tile(np.asarray(self.config.ratios, np.float32), self.config.seeds))
+
+    @functools.cached_property
+    def init_runs(self):
+        fn = jax.vmap(self.init)
+        return jax.jit(fn, out_shardings=self._state_shardings(fn))
+
+    @functools.cached_property
+    def chunk(self):
+        """jit(vmap(scan(epoch))): (batched state, demos) -> (state, metrics [R, chunk])."""
+        n = self.config.chunk_epochs
+        fn = jax.vmap(lambda ts, d: self.run_epochs(ts, d, n), in_axes=(0, None))
+        if self.mesh is None:
+            return jax.jit(fn, donate_argnums=0)
+        abstract = jax.eval_shape(jax.vmap(self.init), self.run_keys(), self.run_ratios())
+        shard = self.state_shardings(abstract)
+        rep = NamedSharding(self.mesh, PartitionSpec())
+        return jax.jit(fn, in_shardings=(shard, rep), out_shardings=(shard, rep), donate_argnums=0)
+
+    @functools.cached_property
+    def evaluate(self):
+        """jit(vmap(eval)): (batched state, key) -> metrics [R]."""
+
+        def fn(ts, key):
+            keys = jax.random.split(key, ts.epoch.shape[0])
+            return jax.vmap(self.evaluate_one)(ts.policy_params, ts.normalizer, keys)
+
+        return jax.jit(fn)
+
+    def _state_shardings(self, fn):
+        if self.mesh is None:
+            return None
+        return self.state_shardings(jax.eval_shape(fn, self.run_keys(), self.run_ratios()))
+
+    def state_shardings(self, abstract_state: TrainingState):
+        """Env-state leaves [R, B, ...] sharded on B over the mesh; everything else replicated."""
+        rep = NamedSharding(self.mesh, PartitionSpec())
+        env = NamedSharding(self.mesh, PartitionSpec(None, "data"))
+        shard = jax.tree.map(lambda _: rep, abstract_state)
+        return shard.replace(env_state=jax.tree.map(lambda _: env, abstract_state.env_state))
+
+
+def make_env(config: TrainConfig):
+    """The batched training env for ``config`` (time limit, truncation, auto-reset)."""
+    env = envs_registry.make(config.env, **dict(config.env_overrides))
+    length = config.episode_length or env.episode_length
+    return envs_registry.TrainingEnv(env, length)
+
+
+def make_train(config: TrainConfig, demos: lfd.DemoFrames | None = None, env=None) -> Trainer:
+    """Validates ``config`` and builds the ``Trainer``; nothing is compiled here.
+
+    Args:
+      config: the run's frozen config.
+      demos: demonstration frames (required when any run's LfD ratio is > 0).
+      env: optional pre-built batched env (defaults to ``make_env(config)``).
+    """
+    config.validate()
+    env = env or make_env(config)
+    networks = make_networks(env.observation_size, env.action_size, config.ppo)
+    max_ratio = max(config.ratios)
+    if max_ratio > 0:
+        if demos is None:
+            raise ValueError("lfd.ratio > 0 needs demonstrations (pass demos=...)")
+        check_demos(demos, env)
+    else:
+        demos = None
+    capacity = lfd.max_demo_frames(max_ratio, config.ppo.batch_size, config.ppo.num_minibatches)
+    mesh = None
+    if config.num_devices > 1:
+        devices = jax.devices()
+        if len(devices) < config.num_devices:
+            raise ValueError(
+                f"num_devices = {config.num_devices} but only {len(devices)} device(s) are visible"
+            )
+        mesh = Mesh(np.asarray(devices[: config.num_devices]), ("data",))
+    return Trainer(config, env, networks, demos, capacity, mesh)
+
+
+def check_demos(demos: lfd.DemoFrames, env) -> None:
+    """Demo sizes must match the env's observation and action sizes."""
+    if demos.obs.shape[-1] != env.observation_size or demos.action.shape[-1] != env.action_size:
+        raise ValueError(
+            f"demonstrations have obs/action sizes {demos.obs.shape[-1]}/{demos.action.shape[-1]} "
+            f"but the env has {env.observation_size}/{env.action_size}"
+        )
+    if demos.obs.shape[0] < 1:
+        raise ValueError("demonstration set is empty")

@@ -1,0 +1,12 @@
+"""Environment registry: ``envs.make(name, **overrides)``, ``envs.names()``.
+
+Importing this package registers every environment shipped with demoppo-jax.
+"""
+
+from envs.registry import default_config, make, names, register, resolve_config, spec
+from envs.wrappers import TrainingEnv
+
+from envs import brax_envs as _brax_envs  # noqa: F401,E402  (registers ant/hopper/humanoid)
+from envs import probe as _probe  # noqa: F401,E402
+
+__all__ = ["TrainingEnv", "default_config", "make", "names", "register", "resolve_config", "spec"]
