@@ -142,3 +142,14 @@ def build_dp_batch(
     }
     batch = DpBatch(obs=d_obs, raw_action=networks.env_action_to_raw(d_act), advantage=adv, mask=mask)
     return batch, metrics
+
+
+def frames_from_dataset(dataset) -> DemoFrames:
+    """``demoppo_jax.demos.DemoDataset`` -> the trainer's ``DemoFrames``."""
+    return DemoFrames(
+        obs=jnp.asarray(dataset.obs, jnp.float32),
+        next_obs=jnp.asarray(dataset.next_obs, jnp.float32),
+        action=jnp.asarray(dataset.action, jnp.float32),
+        reward=jnp.asarray(dataset.reward, jnp.float32),
+        terminated=jnp.asarray(dataset.terminated, jnp.float32),
+    )

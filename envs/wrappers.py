@@ -35,7 +35,9 @@ class TrainingEnv:
     def __init__(self, env: Env, episode_length: int):
         self.env = env
         self.episode_length = int(episode_length)
-        self.observation_size = env.observation_size
+        # eval_shape: Brax's observation_size runs an un-jitted reset (~20 s for MJX on CPU).
+        obs = jax.eval_shape(env.reset, jax.random.PRNGKey(0)).obs
+        self.observation_size = int(obs.shape[-1])
         self.action_size = env.action_size
 
     @property

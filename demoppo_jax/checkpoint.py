@@ -1,0 +1,166 @@
+"""Complete orbax checkpoints: the whole batched ``TrainingState`` + the resolved config.
+
+Layout: ``<run_dir>/checkpoints/<epoch>/{state,config,progress}``. Writes are atomic (orbax
+writes a temporary directory and renames it). ``restore`` falls back to an older checkpoint
+when the newest is unreadable; ``load_policy`` gives a deterministic policy function.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import jax
+import orbax.checkpoint as ocp
+
+from demoppo_jax.config import TrainConfig
+
+log = logging.getLogger(__name__)
+CHECKPOINT_DIR = "checkpoints"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint is missing, unreadable or does not belong to this config."""
+
+
+def _manager(run_dir: Path, keep: int | None = None, create: bool = True):
+    opts = ocp.CheckpointManagerOptions(max_to_keep=keep, create=create, enable_async_checkpointing=False)
+    return ocp.CheckpointManager(
+        Path(run_dir).absolute() / CHECKPOINT_DIR, options=opts, item_names=("state", "config", "progress")
+    )
+
+
+def _to_items(tree) -> dict[str, Any]:
+    """Flat {path: leaf} without zero-size leaves (orbax cannot store them; e.g. MJX ``act``)."""
+    leaves = jax.tree_util.tree_flatten_with_path(tree)[0]
+    return {jax.tree_util.keystr(p): x for p, x in leaves if x.size > 0}
+
+
+def _from_items(items: dict[str, Any], abstract):
+    """Inverse of ``_to_items`` against an abstract tree (zero-size leaves rebuilt empty)."""
+    import jax.numpy as jnp
+
+    paths, treedef = jax.tree_util.tree_flatten_with_path(abstract)
+    leaves = [
+        items[jax.tree_util.keystr(p)] if a.size > 0 else jnp.zeros(a.shape, a.dtype)
+        for p, a in paths
+    ]
+    return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
+class Checkpointer:
+    """Saves a run's state every chunk, keeping the last ``keep``."""
+
+    def __init__(self, run_dir: str | Path, keep: int = 3):
+        self._mngr = _manager(Path(run_dir), keep)
+
+    def save(self, step: int, state, config: TrainConfig, progress: dict[str, Any]) -> None:
+        self._mngr.save(
+            step,
+            args=ocp.args.Composite(
+                state=ocp.args.StandardSave(_to_items(state)),
+                config=ocp.args.JsonSave(config.to_dict()),
+                progress=ocp.args.JsonSave(progress),
+            ),
+        )
+        self._mngr.wait_until_finished()
+
+    def close(self) -> None:
+        self._mngr.close()
+
+
+def checkpoint_steps(run_dir: str | Path) -> list[int]:
+    d = Path(run_dir) / CHECKPOINT_DIR
+    if not d.is_dir():
+        return []
+    return sorted(int(p.name) for p in d.iterdir() if p.is_dir() and p.name.isdigit())
+
+
+def read_config(run_dir: str | Path, step: int | None = None) -> TrainConfig:
+    """The config saved with a run (newest readable checkpoint unless ``step`` is given)."""
+    steps = checkpoint_steps(run_dir) if step is None else [step]
+    for s in reversed(steps):
+        f = Path(run_dir) / CHECKPOINT_DIR / str(s) / "config" / "metadata"
+        try:
+            return TrainConfig.from_dict(json.loads(f.read_text()))
+        except (OSError, ValueError, TypeError) as e:
+            log.warning("checkpoint %s/%s has an unreadable config (%s)", run_dir, s, e)
+    raise CheckpointError(f"no readable checkpoint in {Path(run_dir) / CHECKPOINT_DIR}")
+
+
+def config_mismatch(saved: TrainConfig, current: TrainConfig, ignore=("total_steps",)) -> list[str]:
+    """Keys whose values differ between two configs (flattened, dotted), minus ``ignore``."""
+
+    def flat(d, prefix=""):
+        out = {}
+        for k, v in d.items():
+            if isinstance(v, dict):
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = list(v) if isinstance(v, tuple) else v
+        return out
+
+    a, b = flat(json.loads(json.dumps(saved.to_dict()))), flat(json.loads(json.dumps(current.to_dict())))
+    return [f"{k}: saved={a.get(k)!r} now={b.get(k)!r}" for k in sorted(set(a) | set(b))
+            if k not in ignore and a.get(k) != b.get(k)]  # fmt: skip
+
+
+def restore(run_dir: str | Path, abstract_state, step: int | None = None):
+    """Restores (state, progress, step) from the newest readable checkpoint.
+
+    ``abstract_state`` is a ``jax.eval_shape`` of the batched state (with shardings if any).
+    If the newest checkpoint is unreadable, older ones are tried and a warning is logged.
+    """
+    run_dir = Path(run_dir)
+    steps = checkpoint_steps(run_dir) if step is None else [step]
+    if not steps:
+        raise CheckpointError(f"no checkpoint found in {run_dir / CHECKPOINT_DIR}")
+    mngr = _manager(run_dir, create=False)
+    errors = []
+    try:
+        for s in reversed(steps):
+            try:
+                out = mngr.restore(
+                    s,
+                    args=ocp.args.Composite(
+                        state=ocp.args.StandardRestore(_to_items(abstract_state)),
+                        progress=ocp.args.JsonRestore(),
+                    ),
+                )
+                if errors:
+                    log.warning("newest checkpoint(s) unreadable, resumed from step %d: %s", s, errors)
+                return _from_items(out["state"], abstract_state), dict(out["progress"]), s
+            except Exception as e:  # noqa: BLE001 - any read failure means "try an older one"
+                errors.append(f"step {s}: {type(e).__name__}: {str(e)[:200]}")
+    finally:
+        mngr.close()
+    raise CheckpointError(f"no readable checkpoint in {run_dir / CHECKPOINT_DIR}: {errors}")
+
+
+def load_policy(run_dir: str | Path, run: int = 0, step: int | None = None):
+    """Loads a trained policy: returns (policy_fn(obs) -> action, trainer, state).
+
+    ``policy_fn`` is jitted and deterministic (the Gaussian mean, transformed to [-1, 1]).
+    """
+    from demoppo_jax.train import make_train  # local: avoid an import cycle
+
+    config = read_config(run_dir, step)
+    config = _without_lfd(config)
+    trainer = make_train(config)
+    abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
+    state, _, _ = restore(run_dir, abstract, step)
+    pp = jax.tree.map(lambda x: x[run], state.policy_params)
+    norm = jax.tree.map(lambda x: x[run], state.normalizer)
+    fn = jax.jit(lambda obs: trainer.networks.deterministic(pp, norm, obs))
+    return fn, trainer, state
+
+
+def _without_lfd(config: TrainConfig) -> TrainConfig:
+    """Same networks and env, no demonstrations needed (for evaluation / policy loading)."""
+    import dataclasses
+
+    return dataclasses.replace(
+        config, lfd=dataclasses.replace(config.lfd, ratio=0.0), lfd_sweep=tuple(0.0 for _ in config.ratios)
+    )

@@ -1,0 +1,88 @@
+"""The thin host loop between compiled chunks: eval, metrics, checkpoints, NaN guard.
+
+No file I/O here: callers pass ``on_chunk`` (logging) and ``checkpoint_fn`` callbacks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import numpy as np
+
+HEALTH_KEYS = ("health/finite_params", "health/finite_loss", "health/finite_obs")
+EVAL_SEED = 12345  # eval keys are fold_in(PRNGKey(EVAL_SEED + seed), chunk): eval never perturbs training
+
+
+class NonFiniteError(RuntimeError):
+    """A run produced a non-finite parameter, loss or observation."""
+
+    def __init__(self, epoch: int, run: int, quantity: str):
+        self.epoch, self.run, self.quantity = epoch, run, quantity
+        super().__init__(
+            f"non-finite {quantity.split('/')[-1].replace('finite_', '')} at epoch {epoch} "
+            f"in run {run}; the last good checkpoint is kept untouched"
+        )
+
+
+@dataclasses.dataclass
+class ChunkResult:
+    chunk: int  # chunk index (0-based)
+    epoch_end: int  # epochs completed after this chunk
+    env_steps: int  # env steps per run after this chunk
+    metrics: dict[str, np.ndarray]  # key -> [runs, chunk_epochs]
+    eval_metrics: dict[str, np.ndarray]  # key -> [runs] (empty when eval is off)
+    seconds: float
+
+
+def first_nonfinite(metrics: dict[str, np.ndarray], epoch0: int) -> NonFiniteError | None:
+    """The earliest (epoch, run, quantity) whose health flag is 0, if any."""
+    for e in range(next(iter(metrics.values())).shape[1]):
+        for key in HEALTH_KEYS:
+            bad = np.flatnonzero(metrics[key][:, e] < 0.5)
+            if bad.size:
+                return NonFiniteError(epoch0 + e + 1, int(bad[0]), key)
+    return None
+
+
+def run_chunks(
+    trainer,
+    state,
+    *,
+    start_chunk: int = 0,
+    num_chunks: int | None = None,
+    on_chunk: Callable[[ChunkResult, Any], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> tuple[Any, list[ChunkResult]]:
+    """Runs chunks ``start_chunk .. num_chunks-1``; returns (state, results).
+
+    Raises ``NonFiniteError`` (after ``on_chunk`` is NOT called for the bad chunk) so the
+    caller's last checkpoint stays the last good state.
+    """
+    import time
+
+    cfg = trainer.config
+    total = cfg.num_epochs // cfg.chunk_epochs if num_chunks is None else num_chunks
+    results = []
+    eval_key = jax.random.PRNGKey(EVAL_SEED + cfg.seed)
+    for c in range(start_chunk, total):
+        t0 = time.perf_counter()
+        new_state, m = trainer.chunk(state, trainer.demos)
+        m = jax.device_get(m)
+        err = first_nonfinite(m, c * cfg.chunk_epochs)
+        if err is not None:
+            raise err
+        ev = {}
+        if cfg.num_eval_envs > 0:
+            ev = jax.device_get(trainer.evaluate(new_state, jax.random.fold_in(eval_key, c)))
+        state = new_state
+        epoch_end = (c + 1) * cfg.chunk_epochs
+        res = ChunkResult(c, epoch_end, epoch_end * cfg.steps_per_epoch, m, ev, time.perf_counter() - t0)
+        results.append(res)
+        if on_chunk is not None:
+            on_chunk(res, state)
+        if should_stop is not None and should_stop():
+            break
+    return state, results

@@ -1,0 +1,50 @@
+"""Shared CLI helpers: clean error exits, precision setup, demo loading."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import jax
+
+from demoppo_jax.config import TrainConfig
+
+
+class UserError(Exception):
+    """A problem with the user's input: printed as one line, exit status 2."""
+
+
+def fail(msg: str, code: int = 2) -> None:
+    print(f"error: {msg}", file=sys.stderr)
+    raise SystemExit(code)
+
+
+def set_precision(precision: str) -> None:
+    """Sets jax_default_matmul_precision (MuJoCo Playground recommends 'highest' for MJX)."""
+    allowed = ("highest", "high", "default", "float32", "tensorfloat32", "bfloat16")
+    if precision not in allowed:
+        raise UserError(f"matmul_precision must be one of {allowed}, got {precision!r}")
+    os.environ["JAX_DEFAULT_MATMUL_PRECISION"] = precision
+    jax.config.update("jax_default_matmul_precision", precision)
+
+
+def load_demo_frames(config: TrainConfig, env):
+    """Loads and validates the LfD dataset for ``config`` (None when LfD is off)."""
+    if max(config.ratios) <= 0:
+        return None
+    from demoppo_jax import demos as demos_lib
+    from demoppo_jax.lfd import frames_from_dataset
+
+    path = Path(config.lfd.demos) if config.lfd.demos else demos_lib.default_path(config.env)
+    if not path.exists():
+        raise UserError(
+            f"lfd.ratio > 0 needs demonstrations but {path} does not exist; make them with "
+            f"`python -m experiments.make_demos env={config.env}` or pass lfd.demos=<file>"
+        )
+    try:
+        ds = demos_lib.load(path, env=config.env, obs_size=env.observation_size,
+                            action_size=env.action_size)  # fmt: skip
+    except demos_lib.DemoDatasetError as e:
+        raise UserError(str(e)) from None
+    return frames_from_dataset(ds)

@@ -1,0 +1,18 @@
+# @package lfd
+# Demonstration guidance (paper section III). ratio 0 = plain PPO.
+ratio: 0.0                # demo frames sampled per epoch as a fraction of |E| (paper: 0.2; ablation 0.4)
+demos: null               # dataset path; null -> demos/<env>/expert.npz
+num_clusters: 8           # K of the K-means over E's normalised observations
+num_action_clusters: null # K over E's actions; null -> num_clusters
+threshold_mode: quantile  # quantile: H = q-quantile of E's own distances to their centroids; absolute: H in normalised units
+threshold: 0.9            # q (quantile mode) or H (absolute mode)
+kmeans_iters: 25          # Lloyd iteration cap
+kmeans_tol: 1.0e-4        # stop once the largest centroid shift is below this
+kmeans_init: kmeans++     # kmeans++ | random
+kmeans_max_points: 8192   # K-means sees a uniform subsample of E of at most this many frames
+stop_epoch: 100           # guidance switched off from this epoch on ("after several epochs")
+schedule: constant        # ratio while on: constant | linear (to 0 at stop_epoch) | exponential
+decay: 0.97               # per-epoch factor of the exponential schedule
+advantage: td             # D_p advantage: td (critic 1-step TD, standardised like E's TD) | td_positive | constant (DAPG-style)
+advantage_constant: 1.0   # the advantage of every D_p frame in constant mode
+coef: 1.0                 # weight of the D_p term in the policy loss (eq. 5 uses 1)

@@ -1,0 +1,192 @@
+"""Train an expert, evaluate it, record its deterministic policy into a demo dataset.
+
+    python -m experiments.make_demos env=hopper                 # PPO expert (massive preset)
+    python -m experiments.make_demos env=hopper expert.algo=sac # Brax SAC expert
+    python -m experiments.make_demos env=hopper expert.checkpoint=runs/hopper/x  # record only
+
+The dataset goes to ``demos/<env>/expert.npz`` (``out=`` to change); the expert is kept in
+``demos/<env>/expert_<algo>/`` so the demos can be regenerated. The learning curve is saved
+as ``learning_curve.png`` there.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+import warnings
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig, OmegaConf
+
+from experiments import schema
+from experiments.common import UserError, fail, set_precision
+
+CONF_DIR = Path(__file__).parent / "conf"
+# Mean return under which the expert is reported as weak (published SAC/PPO results on the
+# Gym/Brax versions of these bodies reach well above these; the robots have no reference).
+MIN_RETURN = {"hopper": 2500.0, "ant": 3000.0, "humanoid": 5000.0, "swimmer": 80.0}
+
+
+def _train_ppo_expert(cfg: DictConfig, expert_dir: Path) -> Path:
+    from experiments.run import train
+
+    extra = list(cfg.expert.ppo_overrides)
+    preset = [] if any(o.startswith("preset=") for o in extra) else ["preset=massive"]
+    overrides = [f"env={cfg.env.name}", *preset, f"total_steps={cfg.expert.total_steps}",
+                 f"seed={cfg.seed}", f"logging.run_dir={expert_dir}", "overwrite=true", *extra]  # fmt: skip
+    run_cfg = compose("config", overrides=overrides)
+    summary = train(run_cfg, overrides=overrides)
+    if summary["exit_code"]:
+        raise UserError(f"expert training failed ({summary['status']}); see {expert_dir}")
+    return expert_dir
+
+
+def _ppo_policy(run_dir: Path):
+    from demoppo_jax import checkpoint as ckpt
+
+    fn, trainer, state = ckpt.load_policy(run_dir)
+    steps = int(state.epoch[0]) * trainer.config.steps_per_epoch
+    return (lambda obs, key: fn(obs)), steps
+
+
+def _train_sac_expert(cfg: DictConfig, env, expert_dir: Path) -> None:
+    from brax.io import model
+    from brax.training.agents.sac import train as sac
+    from tqdm import tqdm
+
+    expert_dir.mkdir(parents=True, exist_ok=True)
+    s = cfg.expert.sac
+    bar = tqdm(total=cfg.expert.total_steps, unit="step", unit_scale=True, desc="SAC expert")
+    curve = []
+
+    def progress(step, metrics):
+        curve.append((int(step), float(metrics.get("eval/episode_reward", float("nan")))))
+        bar.update(int(step) - bar.n)
+        bar.set_postfix(eval_return=f"{curve[-1][1]:.1f}")
+
+    make_inf, params, _ = sac.train(
+        environment=env, num_timesteps=cfg.expert.total_steps, episode_length=env.episode_length,
+        num_envs=s.num_envs, batch_size=s.batch_size, learning_rate=s.learning_rate,
+        discounting=s.discounting, reward_scaling=s.reward_scaling,
+        grad_updates_per_step=s.grad_updates_per_step, min_replay_size=s.min_replay_size,
+        max_replay_size=s.max_replay_size, normalize_observations=s.normalize_observations,
+        num_evals=20, seed=cfg.seed, progress_fn=progress,
+    )  # fmt: skip
+    bar.close()
+    model.save_params(str(expert_dir / "params.pkl"), params)
+    meta = {"algo": "sac", "env": cfg.env.name, "train_steps": cfg.expert.total_steps,
+            "sac": OmegaConf.to_container(s), "curve": curve}  # fmt: skip
+    (expert_dir / "expert.json").write_text(json.dumps(meta, indent=2))
+    _plot_curve(curve, expert_dir / "learning_curve.png", "SAC expert")
+
+
+def _sac_policy(expert_dir: Path, env):
+    from brax.training.acme import running_statistics
+    from brax.training.agents.sac import networks as sac_networks
+    from brax.io import model
+
+    meta = json.loads((expert_dir / "expert.json").read_text())
+    params = model.load_params(str(expert_dir / "params.pkl"))
+    pre = running_statistics.normalize if meta["sac"]["normalize_observations"] else None
+    kw = {"preprocess_observations_fn": pre} if pre else {}
+    nets = sac_networks.make_sac_networks(env.observation_size, env.action_size, **kw)
+    policy = sac_networks.make_inference_fn(nets)(params, deterministic=True)
+    return (lambda obs, key: policy(obs, key)[0]), int(meta["train_steps"])
+
+
+def _plot_curve(curve, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not curve:
+        return
+    x, y = zip(*curve)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(x, y)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("eval episode return")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def make_demos(cfg: DictConfig) -> Path:
+    import jax
+
+    import envs
+    from demoppo_jax import demos, recording
+
+    set_precision("highest")
+    name = cfg.env.name
+    if name not in envs.names():
+        raise UserError(f"unknown env {name!r}; valid names: {', '.join(envs.names())}")
+    if cfg.expert.algo not in ("ppo", "sac"):
+        raise UserError(f"expert.algo must be 'ppo' or 'sac', got {cfg.expert.algo!r}")
+    if cfg.episodes < 1 or cfg.expert.total_steps < 1:
+        raise UserError("episodes and expert.total_steps must be >= 1")
+    overrides = dict(cfg.env.overrides)
+    if cfg.env.episode_length:
+        overrides["episode_length"] = cfg.env.episode_length
+    env = envs.make(name, **overrides)
+    out = Path(cfg.out) if cfg.out else demos.default_path(name)
+    if out.suffix != ".npz":
+        raise UserError(f"out must end in .npz, got {out}")
+    algo = cfg.expert.algo
+    expert_dir = Path(cfg.expert.checkpoint or cfg.expert.dir or out.parent / f"expert_{algo}")
+    t0 = time.perf_counter()
+    if cfg.expert.checkpoint is None:
+        if algo == "ppo":
+            _train_ppo_expert(cfg, expert_dir)
+        else:
+            _train_sac_expert(cfg, env, expert_dir)
+    elif not expert_dir.exists():
+        raise UserError(f"expert.checkpoint={expert_dir} does not exist")
+    train_s = time.perf_counter() - t0
+    policy, steps = _ppo_policy(expert_dir) if algo == "ppo" else _sac_policy(expert_dir, env)
+    t1 = time.perf_counter()
+    rec = recording.record_episodes(env, policy, num_episodes=cfg.episodes,
+                                    key=jax.random.PRNGKey(cfg.seed + 1),
+                                    max_parallel=cfg.max_parallel, progress=True)  # fmt: skip
+    returns = rec.pop("episode_returns")
+    ds = demos.from_arrays(**rec, env=name, seed=cfg.seed, episode_returns=returns,
+                           expert={"algo": algo, "train_steps": steps, "checkpoint": str(expert_dir),
+                                   "train_seconds": round(train_s, 1)})  # fmt: skip
+    demos.save(ds, out)
+    s = demos.summary(ds)
+    print(json.dumps({k: s[k] for k in s if k not in ("action_min", "action_max")}, indent=2, default=str))
+    mean = float(ds.meta["return_mean"])
+    floor = cfg.expert.min_return if cfg.expert.min_return is not None else MIN_RETURN.get(name)
+    if floor is not None and mean < floor:
+        warnings.warn(f"expert mean return {mean:.1f} is below {floor:g} for {name}: the demos "
+                      "may be weak (train longer: expert.total_steps=...)", stacklevel=1)  # fmt: skip
+        print(f"WARNING: expert mean return {mean:.1f} < {floor:g} (weak expert)", file=sys.stderr)
+    print(f"demos: {out.absolute()} ({ds.num_frames} frames, {cfg.episodes} episodes, "
+          f"return {mean:.1f} ± {float(ds.meta['return_std']):.1f}; recorded in "
+          f"{time.perf_counter() - t1:.0f}s, expert trained in {train_s:.0f}s)")  # fmt: skip
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    schema.register()
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR.absolute()), version_base="1.3"):
+            cfg = compose("make_demos", overrides=argv)
+            make_demos(cfg)
+    except UserError as e:
+        fail(str(e))
+    except Exception as e:  # Hydra override errors
+        if type(e).__module__.startswith(("hydra", "omegaconf")):
+            fail(str(e).splitlines()[0])
+        raise
+
+
+if __name__ == "__main__":
+    main()
+

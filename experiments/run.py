@@ -1,0 +1,264 @@
+"""Train PPO / DemoPPO: ``python -m experiments.run env=ant lfd.ratio=0.2``.
+
+Everything is validated before anything compiles or is written; results go to the run
+directory (printed at start and end): config.yaml, metrics.csv, tb/, checkpoints/,
+learning_curve.png, summary.json.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import sys
+import time
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from experiments import schema
+from experiments.common import UserError, fail, load_demo_frames, set_precision
+
+schema.register()
+
+# Keys a resumed run may change: they do not alter the training computation.
+RESUME_MUTABLE = ("total_steps", "logging.", "resume", "overwrite", "num_eval_envs")
+RUN_MARKERS = ("config.yaml", "metrics.csv", "checkpoints")
+MIN_FREE_BYTES = 200 * 2**20
+
+
+def _flat(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _touched(overrides: list[str]) -> list[str]:
+    """Config paths the user's command-line overrides touch (groups map to their package)."""
+    group_pkg = {"env": "env.", "preset": "ppo.", "lfd": "lfd.", "logging": "logging."}
+    out = []
+    for o in overrides:
+        key = o.split("=", 1)[0].lstrip("+~")
+        out.append(group_pkg.get(key, key))
+    return out
+
+
+def resolve_resume(cfg: DictConfig, overrides: list[str]) -> DictConfig:
+    """The saved run config, with only the run-neutral overrides of this command applied."""
+    run_dir = Path(cfg.resume)
+    saved_path = run_dir / "config.yaml"
+    if not saved_path.exists():
+        raise UserError(f"resume={run_dir}: no run there ({saved_path} is missing)")
+    saved = OmegaConf.merge(OmegaConf.structured(schema.RunSchema), OmegaConf.load(saved_path))
+    a = _flat(OmegaConf.to_container(saved, resolve=True))
+    b = _flat(OmegaConf.to_container(cfg, resolve=True))
+    touched = [t for t in _touched(overrides) if not t.startswith("resume")]
+    bad = [
+        f"{k}: saved={a.get(k)!r} requested={b.get(k)!r}"
+        for k in sorted(set(a) | set(b))
+        if any(k == t or (t.endswith(".") and k.startswith(t)) for t in touched)
+        and not k.startswith(RESUME_MUTABLE)
+        and a.get(k) != b.get(k)
+    ]
+    if bad:
+        raise UserError(
+            f"resume={run_dir}: the run was trained with a different config; mismatching keys: "
+            + "; ".join(bad)
+        )
+    for k in ("total_steps", "num_eval_envs"):
+        if k in touched:
+            saved[k] = cfg[k]
+    for k in b:
+        if k.startswith("logging.") and any(k == t or k.startswith(t) for t in touched if t.startswith("logging")):
+            OmegaConf.update(saved, k, OmegaConf.select(cfg, k))
+    saved.resume = str(run_dir)
+    return saved
+
+
+def prepare_run_dir(cfg: DictConfig) -> Path:
+    if cfg.resume:
+        return Path(cfg.resume)
+    run_dir = Path(cfg.logging.run_dir or f"runs/{cfg.env.name}/{time.strftime('%Y%m%d-%H%M%S')}")
+    if run_dir.exists() and any((run_dir / m).exists() for m in RUN_MARKERS):
+        if not cfg.overwrite:
+            raise UserError(
+                f"{run_dir} already holds a run; pass resume={run_dir} to continue it, "
+                "overwrite=true to replace it, or choose another logging.run_dir"
+            )
+    probe = run_dir
+    while not probe.exists():
+        probe = probe.parent
+    if not (probe.is_dir() and __import__("os").access(probe, __import__("os").W_OK)):
+        raise UserError(f"cannot write the run directory {run_dir}: {probe} is not writable")
+    if shutil.disk_usage(probe).free < MIN_FREE_BYTES:
+        raise UserError(f"less than {MIN_FREE_BYTES >> 20} MiB free on the disk of {run_dir}")
+    return run_dir
+
+
+def _hydra_overrides() -> list[str]:
+    try:
+        return list(HydraConfig.get().overrides.task)
+    except ValueError:
+        return []
+
+
+def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
+    """Runs the whole job described by a composed config. Returns the summary dict."""
+    overrides = _hydra_overrides() if overrides is None else overrides
+    # VALIDATE EVERYTHING BEFORE ANY COMPILE OR WRITE
+    if cfg.resume:
+        cfg = resolve_resume(cfg, overrides)
+    set_precision(cfg.matmul_precision)
+    import envs
+    from demoppo_jax import checkpoint as ckpt
+    from demoppo_jax.config import ConfigError
+    from demoppo_jax.loop import NonFiniteError, run_chunks
+    from demoppo_jax.train import make_env, make_train
+
+    try:
+        config = schema.to_train_config(cfg)
+        config.validate()
+        if config.env not in envs.names():
+            raise UserError(f"unknown env {config.env!r}; valid names: {', '.join(envs.names())}")
+        env = make_env(config)
+    except (ConfigError, ValueError, TypeError) as e:
+        raise UserError(str(e)) from None
+    demos = load_demo_frames(config, env)
+    run_dir = prepare_run_dir(cfg)
+    try:
+        trainer = make_train(config, demos=demos, env=env)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+
+    import jax
+
+    start_chunk, resume_epoch = 0, None
+    if cfg.resume:
+        saved_cfg = ckpt.read_config(run_dir)
+        mism = ckpt.config_mismatch(saved_cfg, config)
+        if mism:
+            raise UserError(f"checkpoint in {run_dir} belongs to another config: " + "; ".join(mism))
+        abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
+        if trainer.mesh is not None:
+            shard = trainer.state_shardings(abstract)
+            abstract = jax.tree.map(lambda a, s: jax.ShapeDtypeStruct(a.shape, a.dtype, sharding=s), abstract, shard)
+        try:
+            state, progress, step = ckpt.restore(run_dir, abstract)
+        except ckpt.CheckpointError as e:
+            raise UserError(str(e)) from None
+        start_chunk = int(progress["chunk"]) + 1
+        resume_epoch = int(progress["epoch"])
+        print(f"resuming {run_dir} from epoch {resume_epoch} (checkpoint {step})")
+    # WRITE THE RUN DIRECTORY
+    if not cfg.resume and cfg.overwrite:
+        for m in ("checkpoints", "tb", "metrics.csv", "summary.json", "learning_curve.png"):
+            p = run_dir / m
+            shutil.rmtree(p) if p.is_dir() else p.unlink(missing_ok=True)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    OmegaConf.save(cfg, run_dir / "config.yaml")
+    (run_dir / "train_config.json").write_text(json.dumps(config.to_dict(), indent=2))
+    print(f"run directory: {run_dir.absolute()}")
+    if not cfg.resume:
+        state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
+
+    from experiments.logger import RunLogger
+
+    seeds = [config.seed + i for i in range(config.seeds) for _ in config.ratios]
+    ratios = [r for _ in range(config.seeds) for r in config.ratios]
+    logger = RunLogger(run_dir, seeds, ratios, config.steps_per_epoch, cfg.logging.tensorboard, resume_epoch)
+    saver = ckpt.Checkpointer(run_dir, keep=cfg.logging.keep_checkpoints)
+    n_chunks = config.num_epochs // config.chunk_epochs
+    total_steps = config.num_epochs * config.steps_per_epoch
+    bar = None
+    if cfg.logging.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total_steps, initial=start_chunk * config.chunk_epochs * config.steps_per_epoch,
+                   unit="step", unit_scale=True, dynamic_ncols=True, file=sys.stdout)  # fmt: skip
+    stop = {"signal": None}
+
+    def on_signal(signum, _frame):
+        stop["signal"] = signum
+        signal.signal(signum, signal.SIG_DFL)  # a second signal kills at once
+        print(f"\nsignal {signum}: finishing the current chunk, then checkpointing", flush=True)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    last_saved = {"chunk": start_chunk - 1}
+    t_start = time.perf_counter()
+
+    def save(res, st):
+        saver.save(res.epoch_end, st, config, {"chunk": res.chunk, "epoch": res.epoch_end,
+                                               "env_steps": res.env_steps})  # fmt: skip
+        last_saved["chunk"] = res.chunk
+
+    def on_chunk(res, st):
+        logger.log_chunk(res)
+        if (res.chunk + 1) % cfg.logging.checkpoint_every == 0 or res.chunk == n_chunks - 1 or stop["signal"]:
+            save(res, st)
+        if bar is not None:
+            ev = res.eval_metrics.get("eval/episode_reward")
+            tr = res.metrics["train/episode_return"][:, -1]
+            post = {"steps/s": f"{config.steps_per_epoch * config.chunk_epochs * config.num_runs / res.seconds:,.0f}"}
+            post["train_return"] = f"{float(jax.numpy.nanmean(tr)):.1f}" if tr.size else "-"
+            if ev is not None:
+                post["eval_return"] = f"{float(ev.mean()):.1f}"
+            if "lfd/selected_frac" in res.metrics:
+                post["lfd_sel"] = f"{float(res.metrics['lfd/selected_frac'][:, -1].mean()):.2f}"
+            bar.set_postfix(post)
+            bar.update(config.chunk_epochs * config.steps_per_epoch)
+
+    code = 0
+    results = []
+    try:
+        state, results = run_chunks(trainer, state, start_chunk=start_chunk, num_chunks=n_chunks,
+                                    on_chunk=on_chunk, should_stop=lambda: stop["signal"] is not None)  # fmt: skip
+    except NonFiniteError as e:
+        print(f"\nerror: {e} (run dir {run_dir})", file=sys.stderr)
+        code = 3
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if bar is not None:
+            bar.close()
+        saver.close()
+        logger.close()
+    png = logger.plot() if cfg.logging.plot else None
+    last = results[-1] if results else None
+    summary = {
+        "run_dir": str(run_dir.absolute()),
+        "env": config.env,
+        "epochs": last.epoch_end if last else resume_epoch,
+        "env_steps_per_run": last.env_steps if last else None,
+        "wall_s": time.perf_counter() - t_start,
+        "interrupted": stop["signal"] is not None,
+        "status": "nonfinite" if code == 3 else ("interrupted" if stop["signal"] else "done"),
+        "eval_return": {k: v.tolist() for k, v in last.eval_metrics.items()} if last else {},
+    }
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    print(f"results: {run_dir.absolute()} (metrics.csv, checkpoints/, "
+          f"{'learning_curve.png, ' if png else ''}tb/, summary.json)")  # fmt: skip
+    if last and "eval/episode_reward" in last.eval_metrics:
+        r = last.eval_metrics["eval/episode_reward"]
+        print(f"final eval return: {r.mean():.2f} ± {r.std():.2f} over {len(r)} run(s)")
+    summary["exit_code"] = code
+    return summary
+
+
+@hydra.main(config_path="conf", config_name="config", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        summary = train(cfg)
+    except UserError as e:
+        fail(str(e))
+    if summary["exit_code"]:
+        raise SystemExit(summary["exit_code"])
+
+
+if __name__ == "__main__":
+    main()
