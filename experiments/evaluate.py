@@ -1,0 +1,114 @@
+"""Evaluate a trained policy: mean ± std return of deterministic episodes, optional video.
+
+    python -m experiments.evaluate checkpoint=runs/hopper/20261212-101010 episodes=10 render=true
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+from experiments.common import UserError, fail, set_precision
+
+CONF_DIR = Path(__file__).parent / "conf"
+
+
+def _mj_model(env):
+    inner = getattr(env, "unwrapped", env)
+    for obj in (inner, getattr(inner, "sys", None)):
+        if obj is not None and getattr(obj, "mj_model", None) is not None:
+            return obj.mj_model
+    raise UserError(f"env {getattr(inner, 'env_name', inner)} has no MuJoCo model to render")
+
+
+def render_episode(env, policy, key, steps: int, path: Path, width: int, height: int, camera=None):
+    """Rolls one episode (no jit of the whole loop: steps are jitted) and writes a video."""
+    import jax
+    import mediapy
+    import mujoco
+    import numpy as np
+
+    model = _mj_model(env)
+    data = mujoco.MjData(model)
+    try:
+        renderer = mujoco.Renderer(model, height=height, width=width)
+    except Exception as e:  # no OpenGL context (set MUJOCO_GL=egl or osmesa)
+        raise UserError(f"cannot create a MuJoCo renderer ({e}); try MUJOCO_GL=egl or osmesa") from None
+    if camera is None and model.ncam > 0:
+        camera = 0
+    reset, step = jax.jit(env.reset), jax.jit(env.step)
+    state = reset(key)
+    frames = []
+    for _ in range(steps):
+        ps = state.pipeline_state
+        data.qpos[:] = np.asarray(ps.qpos)
+        data.qvel[:] = np.asarray(ps.qvel)
+        if model.nmocap:
+            data.mocap_pos[:] = np.asarray(ps.mocap_pos)
+            data.mocap_quat[:] = np.asarray(ps.mocap_quat)
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera=camera if camera is not None else -1)
+        frames.append(renderer.render())
+        state = step(state, policy(state.obs[None])[0])
+        if float(state.done) > 0:
+            break
+    fps = round(1.0 / float(getattr(env, "dt", 0.02)))
+    mediapy.write_video(str(path), frames, fps=fps)
+    return path
+
+
+def evaluate(cfg) -> dict:
+    import jax
+    import numpy as np
+
+    from demoppo_jax import checkpoint as ckpt
+    from demoppo_jax.acting import evaluate as eval_fn
+
+    set_precision("highest")
+    run_dir = Path(cfg.checkpoint)
+    if not (run_dir / ckpt.CHECKPOINT_DIR).is_dir():
+        raise UserError(f"checkpoint={run_dir}: no {ckpt.CHECKPOINT_DIR}/ directory there")
+    if cfg.episodes < 1:
+        raise UserError(f"episodes must be >= 1, got {cfg.episodes}")
+    try:
+        policy, trainer, state = ckpt.load_policy(run_dir, run=cfg.run)
+    except ckpt.CheckpointError as e:
+        raise UserError(str(e)) from None
+    pp = jax.tree.map(lambda x: x[cfg.run], state.policy_params)
+    norm = jax.tree.map(lambda x: x[cfg.run], state.normalizer)
+    env = trainer.env
+    fn = jax.jit(lambda k: eval_fn(env, trainer.networks, pp, norm, k, cfg.episodes, env.episode_length))
+    m = jax.device_get(fn(jax.random.PRNGKey(cfg.seed)))
+    out = {k: float(np.asarray(v)) for k, v in m.items()}
+    out.update(checkpoint=str(run_dir), run=cfg.run, episodes=cfg.episodes, env=trainer.config.env)
+    print(json.dumps(out, indent=2))
+    print(f"return: {out['eval/episode_reward']:.2f} ± {out['eval/episode_reward_std']:.2f} "
+          f"over {cfg.episodes} episodes")  # fmt: skip
+    if cfg.render:
+        path = Path(cfg.video) if cfg.video else run_dir / "episode.mp4"
+        render_episode(env.unwrapped, policy, jax.random.PRNGKey(cfg.seed), cfg.render_steps, path,
+                       cfg.width, cfg.height, cfg.camera)  # fmt: skip
+        print(f"video: {path.absolute()}")
+        out["video"] = str(path)
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR.absolute()), version_base="1.3"):
+            cfg = compose("evaluate", overrides=argv)
+            evaluate(cfg)
+    except UserError as e:
+        fail(str(e))
+    except Exception as e:
+        if type(e).__module__.startswith(("hydra", "omegaconf")):
+            fail(str(e).splitlines()[0])
+        raise
+
+
+if __name__ == "__main__":
+    main()
