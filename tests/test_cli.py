@@ -1,0 +1,133 @@
+"""End-to-end CLI: outputs, resume equality, run-dir protection, bad inputs (probe env, CPU)."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import os
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from experiments import run as run_cli
+from experiments.common import UserError
+
+CONF = str((Path(run_cli.__file__).parent / "conf").absolute())
+BASE = ["env=probe_reach", "preset=tiny", "logging.progress=false", "logging.tensorboard=false",
+        "epochs_per_chunk=2", "num_eval_envs=2"]  # fmt: skip
+
+
+def _train(overrides):
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+        return run_cli.train(cfg, overrides=overrides)
+
+
+def _rows(run_dir: Path):
+    with (run_dir / "metrics.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def _snapshot(root: Path) -> dict[str, str]:
+    out = {}
+    for p in sorted(root.rglob("*")):
+        if p.is_file():
+            out[str(p.relative_to(root))] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("runs") / "full"
+    summary = _train(BASE + ["total_steps=256", f"logging.run_dir={d}"])  # 8 epochs, 4 chunks
+    return d, summary
+
+
+def test_run_writes_outputs(full_run):
+    d, summary = full_run
+    assert summary["exit_code"] == 0 and summary["epochs"] == 8
+    for f in ("config.yaml", "metrics.csv", "learning_curve.png", "summary.json", "train_config.json"):
+        assert (d / f).is_file(), f
+    assert (d / "checkpoints").is_dir() and len(list((d / "checkpoints").iterdir())) == 3  # keep 3
+    rows = _rows(d)
+    assert [int(r["epoch"]) for r in rows] == list(range(1, 9))
+    assert rows[-1]["eval/episode_reward"] != ""
+
+
+def test_resume_equals_uninterrupted(full_run, tmp_path):
+    d_full, _ = full_run
+    d = tmp_path / "half"
+    _train(BASE + ["total_steps=128", f"logging.run_dir={d}"])  # 4 epochs
+    assert len(_rows(d)) == 4
+    s = _train(["resume=" + str(d), "total_steps=256"])
+    assert s["exit_code"] == 0
+    full, resumed = _rows(d_full), _rows(d)
+    assert len(resumed) == len(full) == 8
+    for a, b in zip(full, resumed):
+        for k in a:
+            assert a[k] == b[k], (a["epoch"], k, a[k], b[k])
+
+
+def test_existing_run_dir_is_refused_and_untouched(full_run):
+    d, _ = full_run
+    before = _snapshot(d)
+    with pytest.raises(UserError, match="already holds a run"):
+        _train(BASE + ["total_steps=64", f"logging.run_dir={d}"])
+    assert _snapshot(d) == before
+
+
+def test_resume_with_other_env_is_refused(full_run):
+    d, _ = full_run
+    before = _snapshot(d)
+    with pytest.raises(UserError, match="env.name"):
+        _train(["resume=" + str(d), "env=probe_value"])
+    assert _snapshot(d) == before
+
+
+BAD = [
+    (["lfd.ratio=1.5"], "lfd.ratio"),
+    (["lfd.ratio=-0.1"], "lfd.ratio"),
+    (["ppo.num_envs=0"], "ppo.num_envs"),
+    (["ppo.num_minibatches=3"], "divisible"),
+    (["total_steps=-5"], "total_steps"),
+    (["seeds=0"], "seeds"),
+    (["lfd.num_clusters=0"], "num_clusters"),
+    (["lfd.num_clusters=100000"], "num_clusters"),
+    (["lfd.threshold_mode=median"], "threshold_mode"),
+    (["ppo.gamma=1.5"], "gamma"),
+    (["ppo.activation=sigmoid"], "activation"),
+    (["+env.overrides.bogus=1"], "bogus"),
+    (["num_devices=64"], "num_devices"),
+    (["lfd.ratio=0.2", "lfd.demos=/nonexistent/demos.npz"], "does not exist"),
+    (["resume=/nonexistent/run"], "no run there"),
+    (["matmul_precision=fast"], "matmul_precision"),
+]
+
+
+@pytest.mark.parametrize("extra,match", BAD, ids=[b[0][0] for b in BAD])
+def test_bad_inputs_fail_before_writing(tmp_path, extra, match):
+    d = tmp_path / "run"
+    with pytest.raises(UserError, match=match):
+        _train(BASE + ["total_steps=64", f"logging.run_dir={d}"] + extra)
+    assert not d.exists()
+
+
+def test_typo_and_wrong_type_fail_at_compose():
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        with pytest.raises(Exception, match="ratoi"):
+            compose("config", overrides=["lfd.ratoi=0.2"])
+        with pytest.raises(Exception, match="seeds"):
+            compose("config", overrides=["seeds=abc"])
+        with pytest.raises(Exception, match="nope"):
+            compose("config", overrides=["env=nope"])
+
+
+def test_unwritable_run_dir(tmp_path):
+    if os.geteuid() == 0:
+        pytest.skip("root can write anywhere")
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    with pytest.raises(UserError, match="not writable"):
+        _train(BASE + [f"logging.run_dir={ro / 'x'}"])
