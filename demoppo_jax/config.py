@@ -237,7 +237,7 @@ class TrainConfig:
         )
         for r in self.lfd_sweep:
             _check(0.0 <= r <= 1.0, f"lfd_sweep values must be in [0, 1], got {r!r}")
-        self.lfd.validate(self.ppo.batch_size)
+        self.lfd.validate(self.ppo.batch_size if max(self.ratios) > 0 else None)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -10,5 +10,6 @@ from envs import brax_envs as _brax_envs  # noqa: F401,E402  (registers ant/hopp
 from envs import probe as _probe  # noqa: F401,E402
 from envs import swimmer as _swimmer  # noqa: F401,E402
 from envs import inmoov as _inmoov  # noqa: F401,E402
+from envs import jaka as _jaka  # noqa: F401,E402
 
 __all__ = ["TrainingEnv", "default_config", "make", "names", "register", "resolve_config", "spec"]

@@ -1,0 +1,17 @@
+"""JAKA Zu 7 (6-DoF cobot) press-the-button task on MJX, registered as ``jaka``.
+
+``envs.make("jaka", **overrides)`` builds :class:`envs.jaka.press_button.JakaPressButton`;
+``envs.jaka.default_config()`` lists every tunable with a comment.
+"""
+
+from envs.jaka.press_button import JakaPressButton, default_config, factory, reward_terms
+from envs.registry import register
+
+register(
+    "jaka",
+    factory,
+    default_config,
+    description="JAKA Zu 7: press the button, avoid the obstacle",
+)
+
+__all__ = ["JakaPressButton", "default_config", "factory", "reward_terms"]

@@ -1,0 +1,333 @@
+"""JAKA Zu 7 press-the-button task on MJX (after the original PyBullet JAKA environment).
+
+The arm (6 position-servoed hinge joints) must press a button on the floor with its tool tip
+while a capsule obstacle slides back and forth along x through the workspace.
+
+* **Action** (6, in [-1, 1]): *delta joint targets*. Each step the position servos' targets move
+  by ``action * action_scale`` (default 0.0628 rad = the Zu 7's 3.14 rad/s joint speed limit
+  times the 0.02 s control period) and are clipped to the joint ranges. The targets live in
+  ``data.ctrl`` (part of the physics state), so no extra bookkeeping is needed.
+* **Observation** (26): joint angles (6), joint velocities (6), button - tool (3),
+  tool - obstacle (3), target - joint angle (6, the servo lag, which the delta scheme makes part
+  of the state), the obstacle's direction of motion (1, +-1) and the cap's press depth as a
+  fraction of its travel (1).
+* **Reward** (original: ``r = 1/(5d) - 0.9 if d < 0.4 else -d``; ``r -= (0.2/d_o)^2``;
+  ``r -= 10 * n_contacts``), plus a bonus while the button is pressed::
+
+      reward_dist     = dist_weight * (1/(k max(d, d_min)) - c  if d < t  else  -d)
+                        with k = dist_inv_scale, t = dist_threshold, c = 1/(k t) + t (continuous)
+      reward_obstacle = -obstacle_weight * (obstacle_scale / max(d_o, obstacle_dist_min))^2
+      reward_contact  = -contact_weight * n_contacts
+      reward_press    = press_bonus * pressed
+
+  d = |tool tip - button top|, d_o = |tool tip - obstacle centre|, n_contacts = arm-obstacle
+  contacts with penetration (after the last physics substep), pressed = cap pushed down by at
+  least ``press_depth``. Each term is in ``state.metrics``.
+* ``done`` is always 0: the episode length (original 2000 steps) is the training wrapper's job.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from brax.envs.base import Env, State
+from mujoco import mjx
+
+from envs.jaka import constants as C
+
+_F32 = jnp.float32
+
+
+def _f32(x) -> jax.Array:
+    return jnp.asarray(x, _F32)
+
+
+def _contact(data: mjx.Data):
+    """The mjx.Contact of ``data`` (moved to ``data._impl`` in recent MJX versions)."""
+    impl = getattr(data, "_impl", None)
+    return impl.contact if impl is not None and hasattr(impl, "contact") else data.contact
+
+
+def reward_terms(
+    dist: jax.Array,
+    obstacle_dist: jax.Array,
+    n_contacts: jax.Array,
+    pressed: jax.Array,
+    *,
+    dist_weight: float = 1.0,
+    dist_threshold: float = 0.4,
+    dist_inv_scale: float = 5.0,
+    dist_min: float = 0.02,
+    obstacle_weight: float = 1.0,
+    obstacle_scale: float = 0.2,
+    obstacle_dist_min: float = 0.05,
+    contact_weight: float = 10.0,
+    press_bonus: float = 10.0,
+) -> dict[str, jax.Array]:
+    """The reward terms (float32 scalars); their sum is the reward. See the module docstring."""
+    offset = 1.0 / (dist_inv_scale * dist_threshold) + dist_threshold
+    near = 1.0 / (dist_inv_scale * jnp.maximum(dist, dist_min)) - offset
+    r_dist = dist_weight * jnp.where(dist < dist_threshold, near, -dist)
+    r_obst = (
+        -obstacle_weight * (obstacle_scale / jnp.maximum(obstacle_dist, obstacle_dist_min)) ** 2
+    )
+    return {
+        "reward_dist": _f32(r_dist),
+        "reward_obstacle": _f32(r_obst),
+        "reward_contact": _f32(-contact_weight * n_contacts),
+        "reward_press": _f32(press_bonus * pressed),
+    }
+
+
+class JakaPressButton(Env):
+    """Press the button with the JAKA Zu 7, never touching the moving obstacle (MJX backend)."""
+
+    def __init__(
+        self,
+        n_substeps: int = 4,
+        action_scale: float = 0.0628,
+        init_qpos: Sequence[float] = C.HOME_QPOS,
+        init_noise: float = 0.05,
+        button_x_range: Sequence[float] = (-0.2, 0.2),
+        button_y_range: Sequence[float] = (0.4, 0.5),
+        obstacle_offset_x_range: Sequence[float] = (0.3, 0.4),
+        obstacle_offset_y_range: Sequence[float] = (-0.1, 0.0),
+        obstacle_speed: float = 0.002,
+        obstacle_x_limits: Sequence[float] = (-1.0, 1.0),
+        press_depth: float = 0.005,
+        dist_weight: float = 1.0,
+        dist_threshold: float = 0.4,
+        dist_inv_scale: float = 5.0,
+        dist_min: float = 0.02,
+        obstacle_weight: float = 1.0,
+        obstacle_scale: float = 0.2,
+        obstacle_dist_min: float = 0.05,
+        contact_weight: float = 10.0,
+        press_bonus: float = 10.0,
+        episode_length: int | None = None,
+        xml_path: str | None = None,
+    ):
+        self.mj_model = mujoco.MjModel.from_xml_path(str(xml_path or C.SCENE_XML))
+        self.sys = mjx.put_model(self.mj_model)
+        m = self.mj_model
+        self._n_substeps = int(n_substeps)
+        self._action_scale = float(action_scale)
+        self._init_qpos = np.asarray(init_qpos, np.float32)
+        self._init_noise = float(init_noise)
+        self._button_x = tuple(map(float, button_x_range))
+        self._button_y = tuple(map(float, button_y_range))
+        self._obst_dx = tuple(map(float, obstacle_offset_x_range))
+        self._obst_dy = tuple(map(float, obstacle_offset_y_range))
+        self._obst_speed = float(obstacle_speed)
+        self._obst_xlim = tuple(map(float, obstacle_x_limits))
+        self._press_depth = float(press_depth)
+        self._reward_kw = dict(
+            dist_weight=dist_weight,
+            dist_threshold=dist_threshold,
+            dist_inv_scale=dist_inv_scale,
+            dist_min=dist_min,
+            obstacle_weight=obstacle_weight,
+            obstacle_scale=obstacle_scale,
+            obstacle_dist_min=obstacle_dist_min,
+            contact_weight=contact_weight,
+            press_bonus=press_bonus,
+        )
+        self.episode_length = episode_length
+        if self._init_qpos.shape != (6,):
+            raise ValueError(f"init_qpos must have 6 entries, got {self._init_qpos.shape}")
+
+        jid = [m.joint(n).id for n in C.JOINTS]
+        self._arm_qadr = np.array([m.jnt_qposadr[j] for j in jid])
+        self._arm_vadr = np.array([m.jnt_dofadr[j] for j in jid])
+        self._button_qadr = int(m.jnt_qposadr[m.joint(C.BUTTON_JOINT).id])
+        self._ctrl_lo = np.asarray(m.actuator_ctrlrange[:, 0], np.float32)
+        self._ctrl_hi = np.asarray(m.actuator_ctrlrange[:, 1], np.float32)
+        self._tool_site = m.site(C.TOOL_SITE).id
+        self._button_site = m.site(C.BUTTON_SITE).id
+        self._button_body = m.body(C.BUTTON_BODY).id
+        self._obst_mocap = int(m.body_mocapid[m.body(C.OBSTACLE_BODY).id])
+        self._obst_body = m.body(C.OBSTACLE_BODY).id
+        self._obst_geom = m.geom(C.OBSTACLE_GEOM).id
+        self._obst_z = float(m.body_pos[self._obst_body][2])
+
+    # ------------------------------------------------------------------ API
+    @property
+    def dt(self) -> float:
+        return float(self.mj_model.opt.timestep) * self._n_substeps
+
+    @property
+    def observation_size(self) -> int:
+        return 26
+
+    @property
+    def action_size(self) -> int:
+        return 6
+
+    @property
+    def backend(self) -> str:
+        return "mjx"
+
+    def reset(self, rng: jax.Array) -> State:
+        k_q, k_bx, k_by, k_side, k_ox, k_oy, k_dir = jax.random.split(rng, 7)
+        noise = jax.random.uniform(k_q, (6,), minval=-self._init_noise, maxval=self._init_noise)
+        q_arm = jnp.clip(self._init_qpos + noise, self._ctrl_lo, self._ctrl_hi)
+        bx = jax.random.uniform(k_bx, (), minval=self._button_x[0], maxval=self._button_x[1])
+        by = jax.random.uniform(k_by, (), minval=self._button_y[0], maxval=self._button_y[1])
+        side = jnp.where(jax.random.bernoulli(k_side), 1.0, -1.0)
+        dx = jax.random.uniform(k_ox, (), minval=self._obst_dx[0], maxval=self._obst_dx[1])
+        dy = jax.random.uniform(k_oy, (), minval=self._obst_dy[0], maxval=self._obst_dy[1])
+        ox = jnp.clip(bx + side * dx, *self._obst_xlim)
+        direction = _f32(jnp.where(jax.random.bernoulli(k_dir), 1.0, -1.0))
+
+        button_pos = _f32(jnp.stack([bx, by, 0.0]))
+
+        data = mjx.make_data(self.sys)
+        qpos = data.qpos.at[self._arm_qadr].set(q_arm)
+        mocap_pos = data.mocap_pos.at[self._obst_mocap].set(jnp.stack([ox, by + dy, self._obst_z]))
+        data = data.replace(qpos=_f32(qpos), ctrl=_f32(q_arm), mocap_pos=_f32(mocap_pos))
+        data = mjx.forward(self.model_with_button(button_pos), data)
+        obs, metrics, reward = self._observe(data, direction)
+        info = {"obstacle_dir": direction, "button_pos": button_pos}
+        return State(data, obs, reward, jnp.zeros((), _F32), metrics, info)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        data = state.pipeline_state
+        action = jnp.clip(_f32(action), -1.0, 1.0)
+        ctrl = jnp.clip(data.ctrl + action * self._action_scale, self._ctrl_lo, self._ctrl_hi)
+
+        # obstacle: slide along x, bounce at the limits
+        direction = state.info["obstacle_dir"]
+        pos = data.mocap_pos[self._obst_mocap]
+        x = pos[0] + direction * self._obst_speed
+        lo, hi = self._obst_xlim
+        direction = _f32(jnp.where(x >= hi, -1.0, jnp.where(x <= lo, 1.0, direction)))
+        pos = pos.at[0].set(jnp.clip(x, lo, hi))
+        data = data.replace(ctrl=_f32(ctrl), mocap_pos=data.mocap_pos.at[self._obst_mocap].set(pos))
+
+        sys = self.model_with_button(state.info["button_pos"])
+
+        def substep(d, _):
+            return mjx.step(sys, d), None
+
+        data = jax.lax.scan(substep, data, (), self._n_substeps)[0]
+        obs, metrics, reward = self._observe(data, direction)
+        return state.replace(
+            pipeline_state=data,
+            obs=obs,
+            reward=reward,
+            done=jnp.zeros((), _F32),
+            metrics=metrics,
+            info={**state.info, "obstacle_dir": direction},
+        )
+
+    # ------------------------------------------------------------ internals
+    def model_with_button(self, button_pos: jax.Array) -> mjx.Model:
+        """The MJX model with the button (a static body: its cap is a jointed child, which MJX
+        would not carry along with a mocap body) at ``button_pos``; per env under vmap."""
+        return self.sys.replace(body_pos=self.sys.body_pos.at[self._button_body].set(button_pos))
+
+    def n_obstacle_contacts(self, data: mjx.Data) -> jax.Array:
+        """Arm-obstacle contacts with penetration (the obstacle only pairs with arm geoms)."""
+        con = _contact(data)
+        if con.dist.shape[0] == 0:
+            return jnp.zeros((), _F32)
+        geom = con.geom
+        hit = (geom[:, 0] == self._obst_geom) | (geom[:, 1] == self._obst_geom)
+        return jnp.sum(hit & (con.dist < 0.0)).astype(_F32)
+
+    def _observe(self, data: mjx.Data, direction: jax.Array):
+        tool = data.site_xpos[self._tool_site]
+        button = data.site_xpos[self._button_site]
+        obstacle = data.xpos[self._obst_body]
+        q = data.qpos[self._arm_qadr]
+        depth = jnp.clip(-data.qpos[self._button_qadr], 0.0, None)
+        dist = jnp.linalg.norm(button - tool)
+        obst_dist = jnp.linalg.norm(tool - obstacle)
+        n_contacts = self.n_obstacle_contacts(data)
+        pressed = _f32(depth >= self._press_depth)
+        terms = reward_terms(dist, obst_dist, n_contacts, pressed, **self._reward_kw)
+        reward = _f32(sum(terms.values()))
+        metrics = {
+            **terms,
+            "dist": _f32(dist),
+            "obstacle_dist": _f32(obst_dist),
+            "contacts": n_contacts,
+            "pressed": pressed,
+        }
+        obs = jnp.concatenate(
+            [
+                q,
+                data.qvel[self._arm_vadr],
+                button - tool,
+                tool - obstacle,
+                data.ctrl - q,
+                direction[None],
+                (depth / C.BUTTON_TRAVEL)[None],
+            ]
+        )
+        return _f32(obs), metrics, reward
+
+    # ------------------------------------------------------------ rendering
+    def render(
+        self,
+        trajectory: State | mjx.Data | Sequence[mjx.Data],
+        height: int = 480,
+        width: int = 640,
+        camera: str = "overview",
+    ) -> list[np.ndarray]:
+        """RGB frames of unbatched pipeline states (needs an OpenGL backend, e.g. MUJOCO_GL=egl)."""
+        if isinstance(trajectory, State):
+            trajectory = [trajectory.pipeline_state]
+        elif isinstance(trajectory, mjx.Data):
+            trajectory = [trajectory]
+        model = copy.deepcopy(self.mj_model)
+        data = mujoco.MjData(model)
+        frames = []
+        with mujoco.Renderer(model, height, width) as renderer:
+            for d in trajectory:
+                model.body_pos[self._button_body] = np.asarray(d.xpos[self._button_body])
+                data.qpos[:] = np.asarray(d.qpos)
+                data.qvel[:] = np.asarray(d.qvel)
+                data.mocap_pos[:] = np.asarray(d.mocap_pos)
+                data.mocap_quat[:] = np.asarray(d.mocap_quat)
+                mujoco.mj_forward(model, data)
+                renderer.update_scene(data, camera=camera)
+                frames.append(renderer.render())
+        return frames
+
+
+def default_config() -> dict[str, Any]:
+    """A fresh config of ``jaka`` (every key is an argument of ``JakaPressButton``)."""
+    return {
+        "episode_length": 2000,  # env steps per episode (original: 2000; the wrapper applies it)
+        "n_substeps": 4,  # 0.005 s physics steps per env step -> 0.02 s control period
+        "action_scale": 0.0628,  # max joint-target change per step (rad): 3.14 rad/s * 0.02 s
+        "init_qpos": list(C.HOME_QPOS),  # initial joint angles (rad): tool 0.7 m up, facing down
+        "init_noise": 0.05,  # U(-a, a) noise (rad) added to each initial joint angle
+        "button_x_range": [-0.2, 0.2],  # button x ~ U(lo, hi) (m, world)
+        "button_y_range": [0.4, 0.5],  # button y ~ U(lo, hi) (m, world)
+        "obstacle_offset_x_range": [0.3, 0.4],  # obstacle x = button x +- U(lo, hi), random side
+        "obstacle_offset_y_range": [-0.1, 0.0],  # obstacle y = button y + U(lo, hi)
+        "obstacle_speed": 0.002,  # obstacle x change per env step (m), as in the original
+        "obstacle_x_limits": [-1.0, 1.0],  # the obstacle bounces between these x (m)
+        "press_depth": 0.005,  # cap depression (m, travel 0.01) that counts as pressed
+        "dist_weight": 1.0,  # weight of the distance-shaping term
+        "dist_threshold": 0.4,  # t: below it 1/(k d) - c, above it -d (original 0.4)
+        "dist_inv_scale": 5.0,  # k in 1/(k d) (original 5)
+        "dist_min": 0.02,  # d is clipped from below at this (m) in 1/(k d)
+        "obstacle_weight": 1.0,  # weight of the -(scale/d_o)^2 obstacle-distance penalty
+        "obstacle_scale": 0.2,  # scale in -(scale/d_o)^2 (original 0.2 m)
+        "obstacle_dist_min": 0.05,  # d_o is clipped from below at this (m)
+        "contact_weight": 10.0,  # penalty per arm-obstacle contact (original 10; continuous 40)
+        "press_bonus": 10.0,  # bonus per step while the button is pressed
+    }
+
+
+def factory(**cfg: Any) -> JakaPressButton:
+    return JakaPressButton(**cfg)

@@ -1,0 +1,71 @@
+"""Every registered env: resets, steps under jit through the training wrapper, stays finite,
+has the declared sizes, keeps metrics keys stable, and truncates at its time limit."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import envs
+
+NUM_ENVS, LENGTH, STEPS = 2, 3, 5
+
+
+@pytest.mark.parametrize("name", envs.names())
+def test_env_contract(name):
+    env = envs.make(name)
+    assert env.episode_length >= 1
+    w = envs.TrainingEnv(env, LENGTH)
+
+    @jax.jit
+    def rollout(key):  # one compile per env: reset + scanned steps
+        s = w.reset(jax.random.split(key, NUM_ENVS))
+        keys0 = jax.tree.map(lambda x: x.shape, s.metrics)
+
+        def f(s, k):
+            a = jax.random.uniform(k, (NUM_ENVS, w.action_size), minval=-1.0, maxval=1.0)
+            s = w.step(s, a)
+            return s, (s.obs, s.reward, s.done, s.info["truncation"], s.info["final_obs"])
+
+        final, out = jax.lax.scan(f, s, jax.random.split(key, STEPS))
+        assert jax.tree.map(lambda x: x.shape, final.metrics) == keys0  # same metrics at reset/step
+        return final, out
+
+    final, (obs, rew, done, trunc, fobs) = rollout(jax.random.PRNGKey(1))
+    assert obs.shape == (STEPS, NUM_ENVS, w.observation_size)
+    assert rew.shape == (STEPS, NUM_ENVS)
+    for x in (obs, rew, fobs):
+        assert np.all(np.isfinite(np.asarray(x))), name
+    # Time limit: by step LENGTH every env has ended once (terminated or truncated).
+    assert np.all(np.asarray(done[:LENGTH]).max(0) == 1.0), name
+    assert np.all((np.asarray(trunc) == 1) <= (np.asarray(done) == 1))
+    assert rollout._cache_size() == 1
+
+
+def test_unknown_env_lists_valid_names():
+    with pytest.raises(ValueError, match="valid names: .*hopper"):
+        envs.make("hoper")
+
+
+def test_unknown_override_key():
+    with pytest.raises(ValueError, match="unknown config key"):
+        envs.make("probe_reach", bogus=1)
+
+
+def test_default_config_is_fresh():
+    a = envs.default_config("hopper")
+    a["episode_length"] = 1
+    assert envs.default_config("hopper")["episode_length"] == 1000
+
+
+def test_truncation_is_not_termination():
+    """probe_reach never terminates: every done is a truncation, and final_obs is pre-reset."""
+    w = envs.TrainingEnv(envs.make("probe_reach"), 2)
+    s = w.reset(jax.random.split(jax.random.PRNGKey(0), 1))
+    s1 = w.step(s, jnp.zeros((1, 2)))
+    s2 = w.step(s1, jnp.zeros((1, 2)))
+    assert float(s2.done[0]) == 1.0 and float(s2.info["truncation"][0]) == 1.0
+    assert int(s2.info["steps"][0]) == 0 and float(s2.info["episode_length"][0]) == 2.0
+    assert not np.allclose(np.asarray(s2.obs), np.asarray(s2.info["final_obs"]))

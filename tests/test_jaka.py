@@ -1,0 +1,239 @@
+"""JAKA Zu 7 press-the-button env (``envs.jaka``): model, kinematics, reward, contacts, rollouts.
+
+MJX compiles slowly on CPU, so one env and one jit(vmap(reset)) / jit(vmap(step)) pair (batch
+B, never another batch size) are shared by every test.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+from mujoco.mjx._src import collision_driver
+
+import envs.jaka as jaka
+from envs import registry
+from envs.jaka import constants as C
+
+B = 4  # batch size of every jitted call (one compile each)
+FK_TOL = 0.003  # m
+
+# Joint targets (found by IK on the model) that put the tool tip 0.1 m above / 0.012 m into the
+# top of a button at (0.1, 0.45, 0), pointing down.
+Q_ABOVE = (1.1, 0.4905, -1.1366, -0.9247, -1.5708, 0.1419)
+Q_PRESS = (1.1, 0.2589, -1.057, -0.7728, -1.5708, 0.1419)
+BUTTON_AT = (0.1, 0.45, 0.0)
+
+
+@pytest.fixture(scope="module")
+def env():
+    return registry.make("jaka")
+
+
+@pytest.fixture(scope="module")
+def fns(env):
+    return jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
+
+
+@pytest.fixture(scope="module")
+def state0(fns):
+    reset, _ = fns
+    return reset(jax.random.split(jax.random.PRNGKey(0), B))
+
+
+def _set(state, i, *, qpos=None, ctrl=None, obstacle=None, button=None):
+    """Returns ``state`` with env i's arm pose / obstacle position / button position replaced."""
+    ps, info = state.pipeline_state, dict(state.info)
+    if qpos is not None:
+        ps = ps.replace(qpos=ps.qpos.at[i, :6].set(jnp.asarray(qpos, jnp.float32)))
+    if ctrl is not None:
+        ps = ps.replace(ctrl=ps.ctrl.at[i].set(jnp.asarray(ctrl, jnp.float32)))
+    if obstacle is not None:
+        ps = ps.replace(mocap_pos=ps.mocap_pos.at[i, 0].set(jnp.asarray(obstacle, jnp.float32)))
+    if button is not None:
+        info["button_pos"] = info["button_pos"].at[i].set(jnp.asarray(button, jnp.float32))
+    return state.replace(pipeline_state=ps, info=info)
+
+
+def test_model_structure(env):
+    for path in (C.ROBOT_XML, C.SCENE_XML):
+        mujoco.MjModel.from_xml_path(str(path))  # opens in MuJoCo (and hence its viewer)
+    m = env.mj_model
+    hinges = [
+        m.joint(j).name for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+    ]
+    assert tuple(hinges) == C.JOINTS  # 6 arm joints (+ the button cap's slide joint)
+    assert m.njnt == 7 and m.joint(C.BUTTON_JOINT).type == mujoco.mjtJoint.mjJNT_SLIDE
+    assert m.nu == 6 and env.action_size == 6
+    for i, name in enumerate(C.JOINTS):
+        np.testing.assert_allclose(m.joint(name).range, C.JOINT_RANGES[i])
+        np.testing.assert_allclose(m.actuator(C.ACTUATORS[i]).ctrlrange, C.JOINT_RANGES[i])
+        np.testing.assert_allclose(m.joint(name).axis, (0, 0, 1))
+    arm_mass = sum(m.body(f"link{i}").mass[0] for i in range(1, 7))
+    assert 20.0 < arm_mass + m.body(C.BASE_BODY).mass[0] < 30.0  # a ~22 kg cobot
+    assert mujoco.mjtGeom.mjGEOM_MESH not in set(m.geom_type)
+    # MJX-fast options: few iterations, no Euler damping, a contact cap
+    assert m.opt.iterations <= 4 and m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    assert m.numeric("max_contact_points").data[0] > 0
+    # only arm-obstacle and tool-button pairs are collision candidates
+    pairs = {
+        frozenset((m.geom(g1).name, m.geom(g2).name))
+        for g1, g2, _ in collision_driver.geom_pairs(m)
+    }
+    expected = {frozenset((g, C.OBSTACLE_GEOM)) for g in C.ARM_GEOMS}
+    expected.add(frozenset((C.TOOL_GEOM, C.BUTTON_CAP_GEOM)))
+    assert pairs == expected
+    assert isinstance(env.sys, mjx.Model)
+
+
+def _fk_errors(m, d) -> dict[str, float]:
+    """|FK - reference| (m) at the zero pose, in the base frame."""
+    base = d.xpos[m.body(C.BASE_BODY).id]
+    errs = {}
+    for name, ref in C.FK_ZERO.items():
+        if name == "flange":
+            pos = d.site_xpos[m.site(C.FLANGE_SITE).id]
+        else:
+            pos = d.xanchor[m.joint(name).id]
+        errs[name] = float(np.linalg.norm(np.asarray(pos) - base - np.asarray(ref)))
+    return errs
+
+
+def test_forward_kinematics_zero_pose(env):
+    m = env.mj_model
+    d = mujoco.MjData(m)  # qpos0 = 0
+    mujoco.mj_kinematics(m, d)
+    errs = _fk_errors(m, d)
+    assert max(errs.values()) < FK_TOL, {k: f"{v * 1e3:.2f} mm" for k, v in errs.items()}
+
+
+def test_mjx_kinematics_match_mujoco(env, state0):
+    """MJX (reset state of env 0, random pose and button) agrees with MuJoCo's kinematics."""
+    m = copy.deepcopy(env.mj_model)
+    ps = jax.tree.map(lambda x: np.asarray(x[0]), state0.pipeline_state)
+    m.body_pos[m.body(C.BUTTON_BODY).id] = np.asarray(state0.info["button_pos"][0])
+    d = mujoco.MjData(m)
+    d.qpos[:], d.mocap_pos[:] = ps.qpos, ps.mocap_pos
+    mujoco.mj_kinematics(m, d)
+    np.testing.assert_allclose(ps.xanchor, d.xanchor, atol=1e-4)
+    np.testing.assert_allclose(ps.site_xpos, d.site_xpos, atol=1e-4)
+    np.testing.assert_allclose(ps.xpos, d.xpos, atol=1e-4)  # incl. button and obstacle
+
+
+def test_registry_and_config(env):
+    assert "jaka" in registry.names()
+    cfg = jaka.default_config()
+    assert cfg["episode_length"] == 2000 and env.episode_length == 2000
+    cfg["contact_weight"] = -1.0
+    cfg["button_x_range"].append(9)
+    assert jaka.default_config()["contact_weight"] == 10.0  # a fresh dict every call
+    assert jaka.default_config()["button_x_range"] == [-0.2, 0.2]
+    jaka.factory(**jaka.default_config())  # every key is a constructor argument
+    with pytest.raises(ValueError):
+        registry.make("jaka", no_such_key=1)
+
+
+def test_reset_step_structure(env):
+    key = jax.random.PRNGKey(1)
+    s0 = jax.eval_shape(env.reset, key)
+    s1 = jax.eval_shape(env.step, s0, jax.ShapeDtypeStruct((6,), jnp.float32))
+    assert jax.tree.structure(s0) == jax.tree.structure(s1)
+    for a, b in zip(jax.tree.leaves(s0), jax.tree.leaves(s1), strict=True):
+        assert (a.shape, a.dtype, a.weak_type) == (b.shape, b.dtype, b.weak_type)
+    assert s0.obs.shape == (env.observation_size,) == (26,)
+    assert s0.obs.dtype == s0.reward.dtype == s0.done.dtype == jnp.float32
+    assert set(s0.metrics) >= {"reward_dist", "reward_obstacle", "reward_contact", "reward_press"}
+
+
+def test_reward_improves_as_tool_approaches(env, fns, state0):
+    kw = env._reward_kw  # noqa: SLF001 - the env's own weights
+    dists = jnp.array([1.0, 0.6, 0.41, 0.39, 0.2, 0.1, 0.05, 0.02])
+    far = jnp.full_like(dists, 1.0)
+    terms = jaka.reward_terms(dists, far, jnp.zeros_like(dists), jnp.zeros_like(dists), **kw)
+    r = np.asarray(terms["reward_dist"])
+    assert np.all(np.diff(r) > 0), r
+    near_t = jaka.reward_terms(jnp.float32(0.4 - 1e-4), 1.0, 0.0, 0.0, **kw)["reward_dist"]
+    far_t = jaka.reward_terms(jnp.float32(0.4 + 1e-4), 1.0, 0.0, 0.0, **kw)["reward_dist"]
+    assert abs(float(near_t - far_t)) < 1e-3  # continuous at the threshold
+    # in the simulator: same arm pose, button placed ever closer below the tool tip
+    _, step = fns
+    tool = np.asarray(state0.pipeline_state.site_xpos[0, env._tool_site])  # noqa: SLF001
+    q0, c0 = state0.pipeline_state.qpos[0, :6], state0.pipeline_state.ctrl[0]
+    s = state0
+    for i, h in enumerate((0.8, 0.5, 0.3, 0.15)):  # tool height above the cap top (m)
+        # the cap top sits 0.04 m above the button's base; the obstacle is far away
+        button = (tool[0], tool[1], tool[2] - 0.04 - h)
+        s = _set(s, i, qpos=q0, ctrl=c0, obstacle=(-1.0, 0.5, C.OBSTACLE_HEIGHT), button=button)
+    s1 = step(s, jnp.zeros((B, 6)))
+    d = np.asarray(s1.metrics["dist"])
+    assert np.all(np.diff(d) < 0), d
+    assert np.all(np.diff(np.asarray(s1.metrics["reward_dist"])) > 0)
+    assert np.all(np.diff(np.asarray(s1.reward)) > 0)
+
+
+def test_obstacle_contact_detected_and_penalised(env, fns, state0):
+    _, step = fns
+    m = env.mj_model
+    s = state0
+    for i, geom in enumerate(("forearm", "upper_arm", "tool_tip")):
+        on_arm = np.asarray(state0.pipeline_state.geom_xpos[i, m.geom(geom).id])
+        s = _set(s, i, obstacle=on_arm)  # the obstacle's axis through an arm link
+    s = _set(s, 3, obstacle=(-1.0, 0.5, C.OBSTACLE_HEIGHT))  # far from the arm
+    s1 = step(s, jnp.zeros((B, 6)))
+    n = np.asarray(s1.metrics["contacts"])
+    assert np.all(n[:3] >= 1) and n[3] == 0, n
+    kw = env._reward_kw  # noqa: SLF001
+    np.testing.assert_allclose(s1.metrics["reward_contact"], -kw["contact_weight"] * n)
+    assert np.all(np.asarray(s1.metrics["reward_contact"])[:3] < 0)
+
+
+def test_button_press(env, fns, state0):
+    _, step = fns
+    s = state0
+    for i in range(B):
+        s = _set(
+            s,
+            i,
+            qpos=Q_ABOVE,
+            ctrl=Q_ABOVE,
+            obstacle=(-1.0, 0.3, C.OBSTACLE_HEIGHT),
+            button=BUTTON_AT,
+        )
+    target = jnp.asarray(Q_PRESS, jnp.float32)
+    pressed_at = None
+    for t in range(60):
+        a = jnp.clip((target - s.pipeline_state.ctrl) / env._action_scale, -1, 1)  # noqa: SLF001
+        a = a.at[1:].set(0.0)  # env 0 presses, the others hold the pose above the button
+        s = step(s, a)
+        if pressed_at is None and float(s.metrics["pressed"][0]) > 0:
+            pressed_at = t
+    assert pressed_at is not None, "the button was not pressed"
+    assert float(s.metrics["reward_press"][0]) > 0 and float(s.metrics["dist"][0]) < 0.03
+    assert np.all(np.asarray(s.metrics["pressed"][1:]) == 0)
+    assert float(s.reward[0]) > float(s.reward[1])
+
+
+def test_random_rollout_finite_and_obstacle_bounces(env, fns):
+    reset, step = fns
+    s = reset(jax.random.split(jax.random.PRNGKey(7), B))
+    # env 0: obstacle next to the +x limit, moving towards it -> must turn around
+    hi = 1.0
+    s = _set(s, 0, obstacle=(hi - 0.001, 0.45, C.OBSTACLE_HEIGHT))
+    s = s.replace(info={**s.info, "obstacle_dir": s.info["obstacle_dir"].at[0].set(1.0)})
+    key = jax.random.PRNGKey(8)
+    for t in range(150):
+        key, k = jax.random.split(key)
+        s = step(s, jax.random.uniform(k, (B, 6), minval=-1.0, maxval=1.0))
+        if t == 1:
+            assert float(s.info["obstacle_dir"][0]) == -1.0
+            assert float(s.pipeline_state.mocap_pos[0, 0, 0]) <= hi
+    for x in (s.obs, s.reward, s.pipeline_state.qpos, s.pipeline_state.qvel):
+        assert bool(jnp.all(jnp.isfinite(x)))
+    assert np.all(np.abs(np.asarray(s.pipeline_state.mocap_pos[:, 0, 0])) <= hi + 1e-6)
+    assert np.all(np.asarray(s.done) == 0)
+    assert float(jnp.abs(s.pipeline_state.qvel[:, :6]).max()) < 20.0

@@ -1,0 +1,227 @@
+"""End-to-end training on the pure-JAX probe envs (tiny sizes, compiled trainers shared)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from demoppo_jax.config import LfDConfig, PPOConfig, TrainConfig
+from demoppo_jax.train import make_train
+
+# ------------------------------------------------------------------------------------------
+# configs
+
+REACH_PPO = PPOConfig(
+    num_envs=8,
+    unroll_length=16,
+    update_epochs=10,
+    policy_lr=3e-3,
+    value_lr=1e-2,
+    gamma=0.9,
+    gae_lambda=0.9,
+    target_kl=0.0,
+    policy_hidden=(16,),
+    value_hidden=(16,),
+)
+REACH = TrainConfig(
+    env="probe_reach",
+    total_steps=20 * REACH_PPO.batch_size,  # 20 epochs
+    epochs_per_chunk=5,  # 4 chunk calls
+    num_eval_envs=16,
+    ppo=REACH_PPO,
+)
+EP_LEN = 8  # probe_reach default episode length
+
+SMALL_PPO = PPOConfig(
+    num_envs=4, unroll_length=8, update_epochs=2, policy_hidden=(8,), value_hidden=(8,)
+)
+SMALL_LFD = LfDConfig(ratio=0.3, num_clusters=3, kmeans_iters=5, advantage="td")
+SMALL = TrainConfig(
+    env="probe_reach",
+    total_steps=2 * SMALL_PPO.batch_size,  # 2 epochs, one chunk
+    epochs_per_chunk=2,
+    num_eval_envs=0,
+    ppo=SMALL_PPO,
+)
+
+
+def _run(trainer, keys=None, demos=None):
+    """Trains all chunks; returns (final state, metrics stacked [runs, epochs], chunk calls)."""
+    keys = trainer.run_keys() if keys is None else keys
+    ratios = trainer.run_ratios()[: keys.shape[0]]
+    state = trainer.init_runs(keys, ratios)
+    chunks = []
+    n = trainer.config.num_epochs // trainer.config.chunk_epochs
+    for _ in range(n):
+        state, m = trainer.chunk(state, demos)
+        chunks.append(jax.tree.map(np.asarray, m))
+    metrics = {k: np.concatenate([c[k] for c in chunks], axis=1) for k in chunks[0]}
+    return state, metrics, n
+
+
+def _train_metrics(m):
+    return {k: v for k, v in m.items() if k.startswith("train/")}
+
+
+# ------------------------------------------------------------------------------------------
+# (a) probe_value: V(s) -> 1
+
+
+def test_probe_value_learns_value_one():
+    ppo = dataclasses.replace(
+        SMALL_PPO, update_epochs=20, value_lr=3e-2, policy_hidden=(4,), value_hidden=(16,)
+    )
+    cfg = TrainConfig(
+        env="probe_value", total_steps=4 * ppo.batch_size, epochs_per_chunk=4,
+        num_eval_envs=0, ppo=ppo,
+    )  # fmt: skip
+    trainer = make_train(cfg)
+    state, m, _ = _run(trainer)
+    # Every step is terminal with reward 1, so the GAE target is exactly 1.
+    np.testing.assert_allclose(m["train/reward_mean"], 1.0)
+    obs = jnp.ones((1, 2))
+    vp = jax.tree.map(lambda x: x[0], state.value_params)
+    norm = jax.tree.map(lambda x: x[0], state.normalizer)
+    v = float(trainer.networks.value_apply(vp, norm, obs)[0])
+    assert abs(v - 1.0) < 0.1, v
+    assert m["train/value_loss"][0, -1] < m["train/value_loss"][0, 0]
+
+
+# ------------------------------------------------------------------------------------------
+# (b) PPO solves probe_reach; (d) one compile across chunk calls
+
+
+@pytest.fixture(scope="module")
+def reach():
+    trainer = make_train(REACH)
+    state0 = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
+    eval0 = jax.tree.map(np.asarray, trainer.evaluate(state0, jax.random.PRNGKey(123)))
+    state, metrics, n_calls = _run(trainer)
+    eval1 = jax.tree.map(np.asarray, trainer.evaluate(state, jax.random.PRNGKey(123)))
+    return dict(trainer=trainer, state=state, metrics=metrics, n_calls=n_calls,
+                eval0=eval0, eval1=eval1)  # fmt: skip
+
+
+def test_ppo_solves_probe_reach(reach):
+    r0 = float(reach["eval0"]["eval/episode_reward"][0])
+    r1 = float(reach["eval1"]["eval/episode_reward"][0])
+    # At init the mean action is ~0: per step 1 - E|t|^2/2 = 1 - 0.64/3 ~ 0.79 -> ~6.3 of 8.
+    assert r0 < 0.85 * EP_LEN, r0
+    assert r1 > 0.9 * EP_LEN, (r0, r1)
+    assert float(reach["eval1"]["eval/episode_length"][0]) == EP_LEN
+    m = reach["metrics"]
+    assert np.all(m["health/finite_params"] == 1.0)
+    assert m["train/reward_mean"][0, -1] > m["train/reward_mean"][0, 0]
+
+
+def test_chunk_compiles_once(reach):
+    assert reach["n_calls"] >= 3
+    assert reach["trainer"].chunk._cache_size() == 1
+
+
+# ------------------------------------------------------------------------------------------
+# (c) vmapped seeds
+
+
+@pytest.fixture(scope="module")
+def two_seeds():
+    trainer = make_train(dataclasses.replace(REACH, seeds=2, num_eval_envs=0))
+    state, metrics, _ = _run(trainer)
+    return state, metrics
+
+
+def test_vmapped_seeds_differ_and_equal_solo_runs(reach, two_seeds):
+    state2, m2 = two_seeds
+    t2 = _train_metrics(m2)
+    # The two seeds are different runs.
+    assert not np.allclose(t2["train/reward_mean"][0], t2["train/reward_mean"][1])
+    solo = reach["trainer"]  # the seeds=1 trainer of the same config (compiled already)
+    for i in range(2):
+        if i == 0:
+            state1, m1 = reach["state"], reach["metrics"]
+        else:
+            # seed=1 alone: the seeds=1 config with seed=1 uses exactly this key.
+            keys = make_train(dataclasses.replace(REACH, seed=1)).run_keys()
+            np.testing.assert_array_equal(keys[0], jax.random.PRNGKey(1))
+            state1, m1, _ = _run(solo, keys=keys)
+        for k, v in _train_metrics(m1).items():
+            np.testing.assert_allclose(t2[k][i], v[0], rtol=1e-5, atol=1e-6, err_msg=k)
+        jax.tree.map(
+            lambda a, b, i=i: np.testing.assert_allclose(a[i], b[0], rtol=1e-5, atol=1e-6),
+            state2.policy_params,
+            state1.policy_params,
+        )
+    assert solo.chunk._cache_size() == 1
+
+
+# ------------------------------------------------------------------------------------------
+# (e) LfD: K-means in the compiled chunk, ratio sweep vmapped; (f) ratio 0 == plain PPO
+
+
+@pytest.fixture(scope="module")
+def sweep(reach_demos):
+    cfg = dataclasses.replace(SMALL, lfd=SMALL_LFD, lfd_sweep=(0.0, 0.3))
+    trainer = make_train(cfg, demos=reach_demos)
+    state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
+    text = trainer.chunk.lower(state, trainer.demos).as_text()
+    state, metrics, _ = _run(trainer, demos=trainer.demos)
+    return trainer, text, state, metrics
+
+
+@pytest.fixture(scope="module")
+def plain_small():
+    trainer = make_train(SMALL)
+    state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
+    text = trainer.chunk.lower(state, None).as_text()
+    state, metrics, _ = _run(trainer)
+    return trainer, text, state, metrics
+
+
+def test_lfd_chunk_contains_kmeans_while_loops(sweep, plain_small):
+    _, text, _, _ = sweep
+    _, plain_text, _, _ = plain_small
+    assert "while" in text
+    # lax.scan also lowers to a while loop, so count: K-means' Lloyd while_loop and k-means++
+    # fori_loop (observations and actions) add loops the plain PPO program does not have.
+    assert text.count("stablehlo.while") >= plain_text.count("stablehlo.while") + 2
+    assert "stablehlo.while" in plain_text
+
+
+def test_lfd_sweep_is_one_vmapped_program(sweep, plain_small):
+    trainer, _, _, m = sweep
+    assert trainer.config.num_runs == 2
+    np.testing.assert_allclose(trainer.run_ratios(), [0.0, 0.3])
+    assert trainer.chunk._cache_size() == 1
+    for k, v in m.items():
+        assert v.shape == (2, SMALL.num_epochs), k
+        if k.startswith(("train/", "lfd/")) and k not in (
+            "train/episode_return",
+            "train/episode_length",
+        ):
+            assert np.all(np.isfinite(v)), k
+    np.testing.assert_array_equal(m["lfd/ratio"][0], 0.0)
+    np.testing.assert_array_equal(m["lfd/sampled"][0], 0.0)
+    np.testing.assert_array_equal(m["lfd/selected"][0], 0.0)
+    np.testing.assert_allclose(m["lfd/ratio"][1], 0.3)
+    # ratio 0.3 of |E| = 32 -> floor(9.6) = 9 demo frames sampled per epoch.
+    np.testing.assert_array_equal(m["lfd/sampled"][1], 9.0)
+    assert np.all(m["lfd/selected"][1] <= 9.0)
+    # The ratio-0 member runs the same key as plain PPO: with D_p empty it matches it.
+    _, _, _, mp = plain_small
+    for k, v in _train_metrics(mp).items():
+        np.testing.assert_allclose(m[k][0], v[0], rtol=1e-5, atol=1e-6, err_msg=k)
+
+
+def test_lfd_ratio_zero_is_bit_identical_to_plain_ppo(plain_small, reach_demos):
+    cfg = dataclasses.replace(SMALL, lfd=dataclasses.replace(SMALL_LFD, ratio=0.0))
+    trainer = make_train(cfg, demos=reach_demos)
+    _, m0, _ = _run(trainer, demos=trainer.demos)
+    _, _, _, mp = plain_small
+    tp = _train_metrics(mp)
+    assert set(_train_metrics(m0)) == set(tp)
+    for k, v in tp.items():
+        assert np.array_equal(m0[k], v, equal_nan=True), k
