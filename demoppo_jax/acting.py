@@ -45,6 +45,7 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
         )
         return nstate, tr
 
+    env_state = env.refresh(env_state)  # fresh initial states for envs that end this epoch
     return jax.lax.scan(step, env_state, jax.random.split(key, length))
 
 

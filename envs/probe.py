@@ -61,7 +61,7 @@ class ProbeReach(Env):
             reward=reward,
             done=jnp.zeros(()),
             metrics={"reward_reach": reward},
-            info={"rng": rng},
+            info={**state.info, "rng": rng},
         )
 
     @property

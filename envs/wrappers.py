@@ -6,9 +6,12 @@
   learner bootstraps the value there (a time limit is not a terminal state);
 * ``info['final_obs']`` is the observation reached by the step *before* any reset, so the
   value of the true next state can be bootstrapped at truncation;
-* done envs restart from a **fresh random initial state** (a new reset key each time, unlike
-  Brax's wrapper that replays one cached first state); the reset is computed under
-  ``lax.cond(any(done))`` so steps without an episode end pay nothing for it;
+* done envs restart from a **fresh random initial state** taken from a per-env *reset pool*
+  (unlike Brax's wrapper, which replays one cached first state forever). ``refresh`` draws a
+  new pool with new keys; the trainer calls it once per epoch, so a step never pays for a
+  reset (a ``lax.cond`` would not help: under ``vmap`` over seeds it becomes a select that
+  computes the reset every step). An env that ends twice within one epoch restarts from the
+  same pooled state both times;
 * ``info['episode_return'] / info['episode_length']`` hold the running return/length; on a
   done step they hold the finished episode's totals (zeroed on the next step).
 """
@@ -47,15 +50,26 @@ class TrainingEnv:
     def _inner_reset(self, keys: jax.Array) -> State:
         return jax.tree.map(_strong, jax.vmap(self.env.reset)(keys))
 
+    def _pool(self, keys: jax.Array) -> dict:
+        rs = self._inner_reset(keys)
+        return {"pipeline_state": rs.pipeline_state, "obs": rs.obs, "info": rs.info}
+
+    def refresh(self, state: State) -> State:
+        """Draws a new reset pool (one fresh initial state per env) with new keys."""
+        keys = jax.vmap(jax.random.split)(state.info["reset_rng"])
+        info = dict(state.info, reset_rng=keys[:, 0], reset_pool=self._pool(keys[:, 1]))
+        return state.replace(info=info)
+
     def reset(self, keys: jax.Array) -> State:
         """keys: [B, 2] -> batched State."""
-        keys, reset_keys = jnp.split(jax.vmap(jax.random.split)(keys), 2, axis=1)
-        state = self._inner_reset(reset_keys[:, 0])
+        keys = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
+        state = self._inner_reset(keys[:, 1])
         b = keys.shape[0]
         zeros = jnp.zeros((b,), jnp.float32)
         info = dict(state.info)
         info.update(
             reset_rng=keys[:, 0],
+            reset_pool=self._pool(keys[:, 2]),
             steps=jnp.zeros((b,), jnp.int32),
             truncation=zeros,
             final_obs=state.obs,
@@ -66,7 +80,8 @@ class TrainingEnv:
 
     def step(self, state: State, action: jax.Array) -> State:
         """state: batched State, action: [B, A] in [-1, 1]."""
-        own = ("reset_rng", "steps", "truncation", "final_obs", "episode_return", "episode_length")
+        own = ("reset_rng", "reset_pool", "steps", "truncation", "final_obs", "episode_return",
+               "episode_length")  # fmt: skip
         prev_done = state.done
         inner_info = {k: v for k, v in state.info.items() if k not in own}
         nstate = jax.vmap(self.env.step)(state.replace(info=inner_info), action)
@@ -79,23 +94,18 @@ class TrainingEnv:
         ep_return = state.info["episode_return"] * (1.0 - prev_done) + reward
         ep_length = state.info["episode_length"] * (1.0 - prev_done) + 1.0
 
-        keys = jax.vmap(jax.random.split)(state.info["reset_rng"])
-        rng, reset_keys = keys[:, 0], keys[:, 1]
-
-        def do_reset(ns: State) -> State:
-            rs = self._inner_reset(reset_keys)
-            sel = lambda x, y: _where_batch(done > 0, x, y)  # noqa: E731
-            return ns.replace(
-                pipeline_state=jax.tree.map(sel, rs.pipeline_state, ns.pipeline_state),
-                obs=jax.tree.map(sel, rs.obs, ns.obs),
-                info=jax.tree.map(sel, rs.info, ns.info),
-            )
-
+        pool = state.info["reset_pool"]
+        sel = lambda x, y: _where_batch(done > 0, x, y)  # noqa: E731
         final_obs = nstate.obs
-        nstate = jax.lax.cond(jnp.any(done > 0), do_reset, lambda ns: ns, nstate)
+        nstate = nstate.replace(
+            pipeline_state=jax.tree.map(sel, pool["pipeline_state"], nstate.pipeline_state),
+            obs=sel(pool["obs"], nstate.obs),
+            info=jax.tree.map(sel, pool["info"], nstate.info),
+        )
         info = dict(nstate.info)
         info.update(
-            reset_rng=rng,
+            reset_rng=state.info["reset_rng"],
+            reset_pool=pool,
             steps=jnp.where(done > 0, 0, steps),
             truncation=truncation,
             final_obs=final_obs,

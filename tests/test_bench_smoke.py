@@ -1,0 +1,88 @@
+"""Smoke test of ``bench/throughput.py``: every non-Brax part at the tiny preset on probe_reach.
+
+probe_reach is a pure-JAX env (not MJX), so this checks the benchmark's plumbing (raw
+stepping, TrainingEnv, our trainer, LfD with synthetic demos, K-means / D_p timing, vmapped
+seeds, table and JSON), not MJX figures. Brax's PPO is skipped (``--skip-brax``): its compile
+alone takes minutes on CPU.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load_bench():
+    spec = importlib.util.spec_from_file_location(
+        "bench_throughput", ROOT / "bench" / "throughput.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses need the module registered
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.timeout(120)
+def test_tiny_probe_reach(tmp_path, capsys):
+    bench = _load_bench()
+    out = tmp_path / "bench.json"
+    argv = ["--env", "probe_reach", "--preset", "tiny", "--skip-brax", "--repeats", "2",
+            "--seeds", "2", "--lfd-ratio", "0.2", "--json", str(out)]  # fmt: skip
+    result = bench.main(argv)
+
+    rows = result["results"]
+    errors = [r for r in rows if "error" in r]
+    assert not errors, errors
+    parts = {r["part"] for r in rows}
+    assert {"raw", "wrapped", "ours", "lfd", "seeds"} <= parts
+    assert not any(r["what"] == "brax ppo.train" for r in rows)
+    for r in rows:
+        if r["what"] in ("kmeans obs+act", "lfd.build_dp_batch"):
+            assert r["compile_s"] > 0
+            continue
+        assert math.isfinite(r["steps_per_s"]) and r["steps_per_s"] > 0, r
+        assert r["compile_s"] > 0, r
+    ours = next(r for r in rows if r["what"] == "ours train chunk")
+    assert ours["steps_per_chunk"] == 16 * 32 * 2  # num_envs x unroll x chunk epochs
+    assert ours["finite"]
+    lfd_row = next(r for r in rows if r["part"] == "lfd" and r["what"].startswith("ours"))
+    assert "lfd_overhead" in lfd_row and "synthetic" in lfd_row["demos"]
+    km = next(r for r in rows if r["what"] == "kmeans obs+act")
+    assert km["points"] == 512 and km["kmeans_s_per_epoch"] > 0
+    seeds = next(r for r in rows if r["part"] == "seeds")
+    assert seeds["runs"] == 2 and seeds["cost_vs_one_seed"] > 0
+
+    saved = json.loads(out.read_text())
+    assert saved["device"] == result["device"]
+    assert saved["versions"]["jax"] and saved["versions"]["brax"]
+    assert "--skip-brax" in saved["command"]
+    out_lines = capsys.readouterr().out.strip().splitlines()  # (Brax may print import notes)
+    header = ["env", "what", "num_envs", "steps/s"]
+    head = next(i for i, ln in enumerate(out_lines) if ln.split()[:4] == header)
+    table = out_lines[head:]
+    assert len(table) == len(rows) + 2  # header, rule, one line per row: printed last
+
+
+def test_unknown_env_is_skipped_with_a_note(capsys):
+    bench = _load_bench()
+    result = bench.main(["--env", "no_such_robot", "--preset", "tiny", "--skip-brax"])
+    (row,) = result["results"]
+    assert row["skipped"] and "no_such_robot" in row["notes"]
+
+
+def test_brax_shape_matches_brax_epoch():
+    bench = _load_bench()
+    ant = bench.preset_shape("brax", "ant")
+    assert (ant.num_envs, ant.unroll_length, ant.num_minibatches, ant.updates) == (4096, 80, 32, 4)
+    assert ant.steps_per_epoch == 2048 * 32 * 5
+    hum = bench.preset_shape("brax", "humanoid")
+    assert (hum.num_envs, hum.unroll_length, hum.num_minibatches, hum.updates) == (2048, 160, 32, 8)
+    small = ant.with_num_envs(1024)
+    assert small.unroll_length == 80 and small.brax_batch_size == 512
