@@ -32,7 +32,6 @@ use the preset's network widths and activation.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import datetime
 import functools
@@ -53,6 +52,8 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from demoppo_jax.brax_compat import brax_jax_compat
 
 ALL_PARTS = ("raw", "wrapped", "brax", "ours", "lfd", "seeds")
 
@@ -304,40 +305,6 @@ def prepare_raw(env, name: str, shape: Shape, repeats: int, mode: str, episode_l
 # (b) Brax PPO
 
 
-def _device_put_replicated(x, devices):
-    """Drop-in for ``jax.device_put_replicated`` (removed in JAX 0.10; Brax 0.14.2 calls it).
-
-    Replicates through an identity ``pmap`` over Brax's axis name ``"i"``, so the training state
-    carries exactly the sharding (a mesh over axis ``"i"``) that Brax's pmapped training epoch
-    returns: the epoch then compiles once. With a ``device_put`` onto another mesh (or a pmap
-    without ``axis_name``) the second epoch silently recompiles the whole training step.
-    """
-    devices = list(devices)
-    stacked = jax.tree.map(lambda a: jnp.stack([jnp.asarray(a)] * len(devices)), x)
-    return jax.pmap(lambda t: t, axis_name="i", devices=devices)(stacked)
-
-
-@contextlib.contextmanager
-def _brax_jax_compat():
-    """Temporarily restores ``jax.device_put_replicated`` for ``brax...ppo.train``.
-
-    Brax 0.14.2's ``ppo/train.py`` (and ``training/pmap.py``) still call it; JAX 0.10 turned it
-    into an AttributeError. Only installed when missing, removed again afterwards.
-    """
-    try:
-        jax.device_put_replicated  # noqa: B018
-        missing = False
-    except AttributeError:
-        missing = True
-    if missing:
-        jax.device_put_replicated = _device_put_replicated
-    try:
-        yield missing
-    finally:
-        if missing:
-            del jax.device_put_replicated
-
-
 def bench_brax(env, name: str, shape: Shape, repeats: int, episode_length: int):
     from brax.training.agents.ppo import networks as ppo_networks
     from brax.training.agents.ppo import train as ppo
@@ -381,7 +348,7 @@ def bench_brax(env, name: str, shape: Shape, repeats: int, episode_length: int):
         run_evals=False,  # progress_fn after every training epoch; no eval rollouts timed
         seed=0,
     )
-    with _brax_jax_compat() as shimmed:
+    with brax_jax_compat() as shimmed:
         t0 = time.perf_counter()
         ppo.train(environment=env, network_factory=factory, progress_fn=progress, **kwargs)
     total_s = time.perf_counter() - t0

@@ -25,7 +25,7 @@ class ProbeValue(Env):
 
     def step(self, state: State, action: jax.Array) -> State:
         one = jnp.ones(())
-        return state.replace(reward=one, done=one, metrics={"reward_one": one})
+        return state.replace(reward=one, done=one, metrics={**state.metrics, "reward_one": one})
 
     @property
     def observation_size(self) -> int:
@@ -60,7 +60,7 @@ class ProbeReach(Env):
             obs=self._target(key),
             reward=reward,
             done=jnp.zeros(()),
-            metrics={"reward_reach": reward},
+            metrics={**state.metrics, "reward_reach": reward},
             info={**state.info, "rng": rng},
         )
 

@@ -34,8 +34,15 @@ def _train_ppo_expert(cfg: DictConfig, expert_dir: Path) -> Path:
 
     extra = list(cfg.expert.ppo_overrides)
     preset = [] if any(o.startswith("preset=") for o in extra) else ["preset=massive"]
-    overrides = [f"env={cfg.env.name}", *preset, f"total_steps={cfg.expert.total_steps}",
-                 f"seed={cfg.seed}", f"logging.run_dir={expert_dir}", "overwrite=true", *extra]  # fmt: skip
+    overrides = [
+        f"env={cfg.env.name}",
+        *preset,
+        f"total_steps={cfg.expert.total_steps}",
+        f"seed={cfg.seed}",
+        f"logging.run_dir={expert_dir}",
+        "overwrite=true",
+        *extra,
+    ]
     run_cfg = compose("config", overrides=overrides)
     summary = train(run_cfg, overrides=overrides)
     if summary["exit_code"]:
@@ -66,26 +73,43 @@ def _train_sac_expert(cfg: DictConfig, env, expert_dir: Path) -> None:
         bar.update(int(step) - bar.n)
         bar.set_postfix(eval_return=f"{curve[-1][1]:.1f}")
 
-    make_inf, params, _ = sac.train(
-        environment=env, num_timesteps=cfg.expert.total_steps, episode_length=env.episode_length,
-        num_envs=s.num_envs, batch_size=s.batch_size, learning_rate=s.learning_rate,
-        discounting=s.discounting, reward_scaling=s.reward_scaling,
-        grad_updates_per_step=s.grad_updates_per_step, min_replay_size=s.min_replay_size,
-        max_replay_size=s.max_replay_size, normalize_observations=s.normalize_observations,
-        num_evals=20, seed=cfg.seed, progress_fn=progress,
-    )  # fmt: skip
+    from demoppo_jax.brax_compat import brax_jax_compat
+
+    with brax_jax_compat():
+        make_inf, params, _ = sac.train(
+            environment=env,
+            num_timesteps=cfg.expert.total_steps,
+            episode_length=env.episode_length,
+            num_envs=s.num_envs,
+            batch_size=s.batch_size,
+            learning_rate=s.learning_rate,
+            discounting=s.discounting,
+            reward_scaling=s.reward_scaling,
+            grad_updates_per_step=s.grad_updates_per_step,
+            min_replay_size=s.min_replay_size,
+            max_replay_size=s.max_replay_size,
+            normalize_observations=s.normalize_observations,
+            num_evals=20,
+            seed=cfg.seed,
+            progress_fn=progress,
+        )
     bar.close()
     model.save_params(str(expert_dir / "params.pkl"), params)
-    meta = {"algo": "sac", "env": cfg.env.name, "train_steps": cfg.expert.total_steps,
-            "sac": OmegaConf.to_container(s), "curve": curve}  # fmt: skip
+    meta = {
+        "algo": "sac",
+        "env": cfg.env.name,
+        "train_steps": cfg.expert.total_steps,
+        "sac": OmegaConf.to_container(s),
+        "curve": curve,
+    }
     (expert_dir / "expert.json").write_text(json.dumps(meta, indent=2))
     _plot_curve(curve, expert_dir / "learning_curve.png", "SAC expert")
 
 
 def _sac_policy(expert_dir: Path, env):
+    from brax.io import model
     from brax.training.acme import running_statistics
     from brax.training.agents.sac import networks as sac_networks
-    from brax.io import model
 
     meta = json.loads((expert_dir / "expert.json").read_text())
     params = model.load_params(str(expert_dir / "params.pkl"))
@@ -150,25 +174,48 @@ def make_demos(cfg: DictConfig) -> Path:
     train_s = time.perf_counter() - t0
     policy, steps = _ppo_policy(expert_dir) if algo == "ppo" else _sac_policy(expert_dir, env)
     t1 = time.perf_counter()
-    rec = recording.record_episodes(env, policy, num_episodes=cfg.episodes,
-                                    key=jax.random.PRNGKey(cfg.seed + 1),
-                                    max_parallel=cfg.max_parallel, progress=True)  # fmt: skip
+    rec = recording.record_episodes(
+        env,
+        policy,
+        num_episodes=cfg.episodes,
+        key=jax.random.PRNGKey(cfg.seed + 1),
+        max_parallel=cfg.max_parallel,
+        progress=True,
+    )
     returns = rec.pop("episode_returns")
-    ds = demos.from_arrays(**rec, env=name, seed=cfg.seed, episode_returns=returns,
-                           expert={"algo": algo, "train_steps": steps, "checkpoint": str(expert_dir),
-                                   "train_seconds": round(train_s, 1)})  # fmt: skip
+    ds = demos.from_arrays(
+        **rec,
+        env=name,
+        seed=cfg.seed,
+        episode_returns=returns,
+        expert={
+            "algo": algo,
+            "train_steps": steps,
+            "checkpoint": str(expert_dir),
+            "train_seconds": round(train_s, 1),
+        },
+    )
     demos.save(ds, out)
     s = demos.summary(ds)
-    print(json.dumps({k: s[k] for k in s if k not in ("action_min", "action_max")}, indent=2, default=str))
+    print(
+        json.dumps(
+            {k: s[k] for k in s if k not in ("action_min", "action_max")}, indent=2, default=str
+        )
+    )
     mean = float(ds.meta["return_mean"])
     floor = cfg.expert.min_return if cfg.expert.min_return is not None else MIN_RETURN.get(name)
     if floor is not None and mean < floor:
-        warnings.warn(f"expert mean return {mean:.1f} is below {floor:g} for {name}: the demos "
-                      "may be weak (train longer: expert.total_steps=...)", stacklevel=1)  # fmt: skip
+        warnings.warn(
+            f"expert mean return {mean:.1f} is below {floor:g} for {name}: the demos "
+            "may be weak (train longer: expert.total_steps=...)",
+            stacklevel=1,
+        )
         print(f"WARNING: expert mean return {mean:.1f} < {floor:g} (weak expert)", file=sys.stderr)
-    print(f"demos: {out.absolute()} ({ds.num_frames} frames, {cfg.episodes} episodes, "
-          f"return {mean:.1f} ± {float(ds.meta['return_std']):.1f}; recorded in "
-          f"{time.perf_counter() - t1:.0f}s, expert trained in {train_s:.0f}s)")  # fmt: skip
+    print(
+        f"demos: {out.absolute()} ({ds.num_frames} frames, {cfg.episodes} episodes, "
+        f"return {mean:.1f} ± {float(ds.meta['return_std']):.1f}; recorded in "
+        f"{time.perf_counter() - t1:.0f}s, expert trained in {train_s:.0f}s)"
+    )
     return out
 
 
@@ -189,4 +236,3 @@ def main(argv: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main()
-

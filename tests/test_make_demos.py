@@ -1,0 +1,48 @@
+"""make_demos: a tiny expert (ours / Brax SAC) on the probe env yields a dataset that round-trips."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from demoppo_jax import demos
+from experiments import make_demos
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
+    out = tmp_path / "probe.npz"
+    args = [
+        "env=probe_reach",
+        f"expert.algo={algo}",
+        "episodes=3",
+        f"out={out}",
+        f"expert.dir={tmp_path / 'expert'}",
+    ]
+    if algo == "ppo":
+        args += ["expert.total_steps=256",
+                 'expert.ppo_overrides=["preset=tiny","logging.progress=false","num_eval_envs=0"]']  # fmt: skip
+    else:
+        args += ["expert.total_steps=600", "expert.sac.num_envs=4", "expert.sac.batch_size=16",
+                 "expert.sac.min_replay_size=32", "expert.sac.grad_updates_per_step=1"]  # fmt: skip
+    make_demos.main(args)
+    ds = demos.load(out, env="probe_reach")
+    assert ds.num_frames == 3 * 8 and ds.meta["num_episodes"] == 3
+    assert ds.meta["expert"]["algo"] == algo and ds.meta["expert"]["train_steps"] > 0
+    assert np.isfinite(ds.meta["return_mean"])
+    # Regenerate from the saved expert: same policy, same seed -> identical frames.
+    out2 = tmp_path / "again.npz"
+    make_demos.main(["env=probe_reach", f"expert.algo={algo}", f"expert.checkpoint={tmp_path / 'expert'}",
+                     "episodes=3", f"out={out2}"])  # fmt: skip
+    ds2 = demos.load(out2, env="probe_reach")
+    np.testing.assert_array_equal(np.asarray(ds.action), np.asarray(ds2.action))
+    assert "demos:" in capsys.readouterr().out
+
+
+def test_bad_algo_and_missing_checkpoint(tmp_path):
+    with pytest.raises(SystemExit):
+        make_demos.main(["env=probe_reach", "expert.algo=dqn", f"out={tmp_path / 'x.npz'}"])
+    with pytest.raises(SystemExit):
+        make_demos.main(["env=probe_reach", f"expert.checkpoint={tmp_path / 'none'}",
+                         f"out={tmp_path / 'x.npz'}"])  # fmt: skip
+    assert not (tmp_path / "x.npz").exists()
