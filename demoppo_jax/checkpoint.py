@@ -1,14 +1,17 @@
 """Complete orbax checkpoints: the whole batched ``TrainingState`` + the resolved config.
 
 Layout: ``<run_dir>/checkpoints/<epoch>/{state,config,progress}``. Writes are atomic (orbax
-writes a temporary directory and renames it). ``restore`` falls back to an older checkpoint
-when the newest is unreadable; ``load_policy`` gives a deterministic policy function.
+writes a temporary directory and renames it; leftover temporary directories are ignored and
+deleted by the next ``Checkpointer``). ``restore`` falls back to an older checkpoint when the newest
+is unreadable or incomplete; ``load_policy`` gives a deterministic policy function.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +22,7 @@ from demoppo_jax.config import TrainConfig
 
 log = logging.getLogger(__name__)
 CHECKPOINT_DIR = "checkpoints"
+TMP_MARK = ".orbax-checkpoint-tmp"  # orbax's name for a checkpoint still being written
 
 
 class CheckpointError(ValueError):
@@ -26,9 +30,13 @@ class CheckpointError(ValueError):
 
 
 def _manager(run_dir: Path, keep: int | None = None, create: bool = True):
-    opts = ocp.CheckpointManagerOptions(max_to_keep=keep, create=create, enable_async_checkpointing=False)
+    opts = ocp.CheckpointManagerOptions(
+        max_to_keep=keep, create=create, enable_async_checkpointing=False
+    )
     return ocp.CheckpointManager(
-        Path(run_dir).absolute() / CHECKPOINT_DIR, options=opts, item_names=("state", "config", "progress")
+        Path(run_dir).absolute() / CHECKPOINT_DIR,
+        options=opts,
+        item_names=("state", "config", "progress"),
     )
 
 
@@ -54,10 +62,13 @@ class Checkpointer:
     """Saves a run's state every chunk, keeping the last ``keep``."""
 
     def __init__(self, run_dir: str | Path, keep: int = 3):
+        # A save killed midway leaves `<step>.orbax-checkpoint-tmp-*`: never finalised, so drop it.
+        for tmp in (Path(run_dir) / CHECKPOINT_DIR).glob(f"*{TMP_MARK}*"):
+            shutil.rmtree(tmp, ignore_errors=True)
         self._mngr = _manager(Path(run_dir), keep)
 
     def save(self, step: int, state, config: TrainConfig, progress: dict[str, Any]) -> None:
-        self._mngr.save(
+        saved = self._mngr.save(
             step,
             args=ocp.args.Composite(
                 state=ocp.args.StandardSave(_to_items(state)),
@@ -66,21 +77,63 @@ class Checkpointer:
             ),
         )
         self._mngr.wait_until_finished()
+        if not saved:  # orbax skips (returns False) a step <= the newest one on disk
+            raise CheckpointError(
+                f"checkpoint {step} was not written: {self._mngr.directory} already holds step "
+                f"{self._mngr.latest_step()} (move newer checkpoints aside with set_aside first)"
+            )
 
     def close(self) -> None:
         self._mngr.close()
 
 
 def checkpoint_steps(run_dir: str | Path) -> list[int]:
+    """Finalised checkpoint steps, oldest first.
+
+    Only all-digit directory names count: orbax's in-progress ``<step>.orbax-checkpoint-tmp-*``
+    directories (left behind by a kill during a save) and ``<step>.unreadable`` ones are ignored.
+    """
     d = Path(run_dir) / CHECKPOINT_DIR
     if not d.is_dir():
         return []
     return sorted(int(p.name) for p in d.iterdir() if p.is_dir() and p.name.isdigit())
 
 
+def _steps(run_dir: str | Path, step: int | None) -> list[int]:
+    steps = checkpoint_steps(run_dir)
+    if step is None:
+        return steps
+    if step not in steps:
+        where = Path(run_dir) / CHECKPOINT_DIR
+        raise CheckpointError(f"no checkpoint {step!r} in {where}; available: {steps or 'none'}")
+    return [step]
+
+
+def set_aside(run_dir: str | Path, newer_than: int) -> list[Path]:
+    """Renames every checkpoint newer than step ``newer_than`` to ``<step>.unreadable``.
+
+    Called after ``restore`` fell back to an older checkpoint, so the resumed run can write
+    those steps again (orbax refuses to save a step <= the newest one on disk) while the
+    unreadable data stays available for inspection.
+    """
+    out = []
+    for s in checkpoint_steps(run_dir):
+        if s > newer_than:
+            src = Path(run_dir) / CHECKPOINT_DIR / str(s)
+            dst = src.with_name(f"{s}.unreadable")
+            n = 1
+            while dst.exists():
+                dst, n = src.with_name(f"{s}.unreadable{n}"), n + 1
+            src.rename(dst)
+            out.append(dst)
+    return out
+
+
 def read_config(run_dir: str | Path, step: int | None = None) -> TrainConfig:
     """The config saved with a run (newest readable checkpoint unless ``step`` is given)."""
-    steps = checkpoint_steps(run_dir) if step is None else [step]
+    steps = _steps(run_dir, step)
+    if not steps:
+        raise CheckpointError(f"no checkpoint found in {Path(run_dir) / CHECKPOINT_DIR}")
     for s in reversed(steps):
         f = Path(run_dir) / CHECKPOINT_DIR / str(s) / "config" / "metadata"
         try:
@@ -102,19 +155,25 @@ def config_mismatch(saved: TrainConfig, current: TrainConfig, ignore=("total_ste
                 out[f"{prefix}{k}"] = list(v) if isinstance(v, tuple) else v
         return out
 
-    a, b = flat(json.loads(json.dumps(saved.to_dict()))), flat(json.loads(json.dumps(current.to_dict())))
+    a, b = (
+        flat(json.loads(json.dumps(saved.to_dict()))),
+        flat(json.loads(json.dumps(current.to_dict()))),
+    )
     return [f"{k}: saved={a.get(k)!r} now={b.get(k)!r}" for k in sorted(set(a) | set(b))
             if k not in ignore and a.get(k) != b.get(k)]  # fmt: skip
 
 
-def restore(run_dir: str | Path, abstract_state, step: int | None = None):
+def restore(run_dir: str | Path, abstract_state, step: int | None = None,
+            warn: Callable[[str], None] | None = None):  # fmt: skip
     """Restores (state, progress, step) from the newest readable checkpoint.
 
     ``abstract_state`` is a ``jax.eval_shape`` of the batched state (with shardings if any).
-    If the newest checkpoint is unreadable, older ones are tried and a warning is logged.
+    If the newest checkpoint is unreadable or incomplete, older ones are tried; each skipped
+    checkpoint is reported through ``warn(message)`` (default: a logged warning).
     """
     run_dir = Path(run_dir)
-    steps = checkpoint_steps(run_dir) if step is None else [step]
+    warn = warn or log.warning
+    steps = _steps(run_dir, step)
     if not steps:
         raise CheckpointError(f"no checkpoint found in {run_dir / CHECKPOINT_DIR}")
     mngr = _manager(run_dir, create=False)
@@ -129,11 +188,11 @@ def restore(run_dir: str | Path, abstract_state, step: int | None = None):
                         progress=ocp.args.JsonRestore(),
                     ),
                 )
-                if errors:
-                    log.warning("newest checkpoint(s) unreadable, resumed from step %d: %s", s, errors)
                 return _from_items(out["state"], abstract_state), dict(out["progress"]), s
             except Exception as e:  # noqa: BLE001 - any read failure means "try an older one"
                 errors.append(f"step {s}: {type(e).__name__}: {str(e)[:200]}")
+                warn(f"checkpoint {s} in {run_dir / CHECKPOINT_DIR} is unreadable or incomplete "
+                     f"({type(e).__name__}: {str(e)[:200]}); trying an older one")  # fmt: skip
     finally:
         mngr.close()
     raise CheckpointError(f"no readable checkpoint in {run_dir / CHECKPOINT_DIR}: {errors}")
@@ -147,6 +206,10 @@ def load_policy(run_dir: str | Path, run: int = 0, step: int | None = None):
     from demoppo_jax.train import make_train  # local: avoid an import cycle
 
     config = read_config(run_dir, step)
+    if not (isinstance(run, int) and 0 <= run < config.num_runs):
+        raise CheckpointError(
+            f"run={run!r} is out of range: {run_dir} holds {config.num_runs} run(s)"
+        )
     config = _without_lfd(config)
     trainer = make_train(config)
     abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
@@ -162,5 +225,7 @@ def _without_lfd(config: TrainConfig) -> TrainConfig:
     import dataclasses
 
     return dataclasses.replace(
-        config, lfd=dataclasses.replace(config.lfd, ratio=0.0), lfd_sweep=tuple(0.0 for _ in config.ratios)
+        config,
+        lfd=dataclasses.replace(config.lfd, ratio=0.0),
+        lfd_sweep=tuple(0.0 for _ in config.ratios),
     )

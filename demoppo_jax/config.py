@@ -20,6 +20,27 @@ def _check(cond: bool, msg: str) -> None:
         raise ConfigError(msg)
 
 
+_TYPES = {  # annotation (postponed, so a string) -> (test, description)
+    "int": (lambda v: isinstance(v, int) and not isinstance(v, bool), "an integer"),
+    "float": (
+        lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v),
+        "a finite number",
+    ),
+    "bool": (lambda v: isinstance(v, bool), "true or false"),
+    "str": (lambda v: isinstance(v, str), "a string"),
+}
+
+
+def _check_types(obj, prefix: str = "") -> None:
+    """Scalar fields must hold their annotated type (``X | None`` also allows None)."""
+    for f in dataclasses.fields(obj):
+        v, kinds = getattr(obj, f.name), [t.strip() for t in str(f.type).split("|")]
+        if v is None and "None" in kinds or kinds[0] not in _TYPES:
+            continue
+        test, what = _TYPES[kinds[0]]
+        _check(test(v), f"{prefix}{f.name} must be {what}, got {v!r} ({type(v).__name__})")
+
+
 @dataclasses.dataclass(frozen=True)
 class PPOConfig:
     """PPO hyperparameters. Defaults are the paper's Table 2 (SpinningUp-style PPO).
@@ -56,6 +77,7 @@ class PPOConfig:
         return self.num_envs * self.unroll_length
 
     def validate(self) -> None:
+        _check_types(self, "ppo.")
         for name in ("num_envs", "unroll_length", "num_minibatches", "update_epochs"):
             v = getattr(self, name)
             _check(isinstance(v, int) and v >= 1, f"ppo.{name} must be an integer >= 1, got {v!r}")
@@ -74,7 +96,9 @@ class PPOConfig:
         for name in ("target_kl", "entropy_coef", "max_grad_norm"):
             v = getattr(self, name)
             _check(v >= 0 and math.isfinite(v), f"ppo.{name} must be >= 0, got {v!r}")
-        _check(self.reward_scaling > 0, f"ppo.reward_scaling must be > 0, got {self.reward_scaling}")
+        _check(
+            self.reward_scaling > 0, f"ppo.reward_scaling must be > 0, got {self.reward_scaling}"
+        )
         _check(
             self.activation in ("tanh", "relu", "swish", "elu"),
             f"ppo.activation must be one of tanh, relu, swish, elu; got {self.activation!r}",
@@ -117,6 +141,7 @@ class LfDConfig:
         return self.ratio > 0
 
     def validate(self, batch_size: int | None = None) -> None:
+        _check_types(self, "lfd.")
         _check(
             isinstance(self.ratio, (int, float)) and 0.0 <= self.ratio <= 1.0,
             f"lfd.ratio must be in [0, 1], got {self.ratio!r}",
@@ -126,12 +151,15 @@ class LfDConfig:
             if v is None:
                 continue
             _check(isinstance(v, int) and v >= 1, f"lfd.{name} must be an integer >= 1, got {v!r}")
+            # K-means sees at most kmeans_max_points points, and at most the batch (the batch
+            # is only passed when LfD is on: a tiny batch with LfD off must not fail on this)
+            seen = f"lfd.kmeans_max_points {self.kmeans_max_points}"
             if batch_size is not None:
-                _check(
-                    v <= min(batch_size, self.kmeans_max_points),
-                    f"lfd.{name} = {v} is larger than the points K-means sees "
-                    f"(min(batch {batch_size}, lfd.kmeans_max_points {self.kmeans_max_points}))",
-                )
+                seen = f"min(batch {batch_size}, {seen})"
+            _check(
+                v <= min(batch_size or self.kmeans_max_points, self.kmeans_max_points),
+                f"lfd.{name} = {v} is larger than the points K-means sees ({seen})",
+            )
         _check(
             self.threshold_mode in ("quantile", "absolute"),
             f"lfd.threshold_mode must be 'quantile' or 'absolute', got {self.threshold_mode!r}",
@@ -214,6 +242,9 @@ class TrainConfig:
         return min(self.epochs_per_chunk, e)
 
     def validate(self) -> None:
+        _check_types(self)
+        _check_types(self.ppo, "ppo.")
+        _check_types(self.lfd, "lfd.")
         _check(
             isinstance(self.total_steps, int) and self.total_steps >= 1,
             f"total_steps must be an integer >= 1, got {self.total_steps!r}",
@@ -236,7 +267,10 @@ class TrainConfig:
             f"{self.num_devices}",
         )
         for r in self.lfd_sweep:
-            _check(0.0 <= r <= 1.0, f"lfd_sweep values must be in [0, 1], got {r!r}")
+            _check(
+                _TYPES["float"][0](r) and 0.0 <= r <= 1.0,
+                f"lfd_sweep values must be numbers in [0, 1], got {r!r}",
+            )
         self.lfd.validate(self.ppo.batch_size if max(self.ratios) > 0 else None)
 
     def to_dict(self) -> dict[str, Any]:

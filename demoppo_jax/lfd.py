@@ -102,7 +102,9 @@ def build_dp_batch(
     x_obs = networks.normalize(normalizer, x_obs)
     k_a = cfg.num_action_clusters or cfg.num_clusters
     # K-MEANS OVER OBSERVATIONS AND, SEPARATELY, ACTIONS
-    ko = km.kmeans(k_obs, x_obs, cfg.num_clusters, cfg.kmeans_iters, cfg.kmeans_tol, cfg.kmeans_init)
+    ko = km.kmeans(
+        k_obs, x_obs, cfg.num_clusters, cfg.kmeans_iters, cfg.kmeans_tol, cfg.kmeans_init
+    )
     ka = km.kmeans(k_act, x_act, k_a, cfg.kmeans_iters, cfg.kmeans_tol, cfg.kmeans_init)
     h_obs = _threshold(cfg, km.nearest_distance(x_obs, ko.centroids))
     h_act = _threshold(cfg, km.nearest_distance(x_act, ka.centroids))
@@ -140,7 +142,9 @@ def build_dp_batch(
         "lfd/act_threshold": h_act,
         "lfd/dp_advantage": jnp.sum(mask * adv) / jnp.maximum(n_sel, 1.0),
     }
-    batch = DpBatch(obs=d_obs, raw_action=networks.env_action_to_raw(d_act), advantage=adv, mask=mask)
+    batch = DpBatch(
+        obs=d_obs, raw_action=networks.env_action_to_raw(d_act), advantage=adv, mask=mask
+    )
     return batch, metrics
 
 

@@ -12,18 +12,32 @@ from typing import Any
 import jax
 import numpy as np
 
-HEALTH_KEYS = ("health/finite_params", "health/finite_loss", "health/finite_obs")
-EVAL_SEED = 12345  # eval keys are fold_in(PRNGKey(EVAL_SEED + seed), chunk): eval never perturbs training
+# Causal order within an epoch (rollout -> loss -> update): the first failing key is the cause.
+HEALTH_KEYS = ("health/finite_obs", "health/finite_loss", "health/finite_params")
+_QUANTITY = {"health/finite_obs": "observations", "health/finite_loss": "loss",
+             "health/finite_params": "parameters"}  # fmt: skip
+EVAL_SEED = (
+    12345  # eval keys are fold_in(PRNGKey(EVAL_SEED + seed), chunk): eval never perturbs training
+)
 
 
 class NonFiniteError(RuntimeError):
-    """A run produced a non-finite parameter, loss or observation."""
+    """A run produced a non-finite parameter, loss or observation.
 
-    def __init__(self, epoch: int, run: int, quantity: str):
+    ``epoch`` is 1-based; ``run`` indexes the vmapped runs (seed-major: seeds x LfD ratios);
+    ``quantity`` is the health key that failed first (in ``HEALTH_KEYS`` order).
+    """
+
+    def __init__(self, epoch: int, run: int, quantity: str, seed: int | None = None,
+                 lfd_ratio: float | None = None):  # fmt: skip
         self.epoch, self.run, self.quantity = epoch, run, quantity
+        self.seed, self.lfd_ratio = seed, lfd_ratio
+        who = f"run {run}"
+        if seed is not None:
+            who += f" (seed {seed}, lfd ratio {lfd_ratio:g})"
         super().__init__(
-            f"non-finite {quantity.split('/')[-1].replace('finite_', '')} at epoch {epoch} "
-            f"in run {run}; the last good checkpoint is kept untouched"
+            f"non-finite {_QUANTITY.get(quantity, quantity)} ({quantity}) at epoch {epoch} in "
+            f"{who}; training stopped before this chunk was logged or checkpointed"
         )
 
 
@@ -37,13 +51,23 @@ class ChunkResult:
     seconds: float
 
 
-def first_nonfinite(metrics: dict[str, np.ndarray], epoch0: int) -> NonFiniteError | None:
-    """The earliest (epoch, run, quantity) whose health flag is 0, if any."""
+def first_nonfinite(
+    metrics: dict[str, np.ndarray], epoch0: int, config=None
+) -> NonFiniteError | None:
+    """The earliest (epoch, run, quantity) whose health flag is 0, if any.
+
+    With ``config`` (a ``TrainConfig``) the error also names the run's seed and LfD ratio.
+    """
     for e in range(next(iter(metrics.values())).shape[1]):
         for key in HEALTH_KEYS:
             bad = np.flatnonzero(metrics[key][:, e] < 0.5)
             if bad.size:
-                return NonFiniteError(epoch0 + e + 1, int(bad[0]), key)
+                run = int(bad[0])
+                if config is None:
+                    return NonFiniteError(epoch0 + e + 1, run, key)
+                n = len(config.ratios)
+                return NonFiniteError(epoch0 + e + 1, run, key, config.seed + run // n,
+                                      float(config.ratios[run % n]))  # fmt: skip
     return None
 
 
@@ -58,8 +82,11 @@ def run_chunks(
 ) -> tuple[Any, list[ChunkResult]]:
     """Runs chunks ``start_chunk .. num_chunks-1``; returns (state, results).
 
-    Raises ``NonFiniteError`` (after ``on_chunk`` is NOT called for the bad chunk) so the
-    caller's last checkpoint stays the last good state.
+    NaN policy: the first non-finite observation, loss or parameter in ANY run stops the whole
+    job with ``NonFiniteError`` (naming epoch, run, seed and quantity). ``on_chunk`` is NOT
+    called for the bad chunk, so every run's metrics and the caller's last checkpoint stay at
+    the last good chunk; the healthy runs are not continued alone (their results so far are
+    kept intact, and resuming after a fix continues every run from the last good checkpoint).
     """
     import time
 
@@ -71,7 +98,7 @@ def run_chunks(
         t0 = time.perf_counter()
         new_state, m = trainer.chunk(state, trainer.demos)
         m = jax.device_get(m)
-        err = first_nonfinite(m, c * cfg.chunk_epochs)
+        err = first_nonfinite(m, c * cfg.chunk_epochs, cfg)
         if err is not None:
             raise err
         ev = {}
@@ -79,7 +106,9 @@ def run_chunks(
             ev = jax.device_get(trainer.evaluate(new_state, jax.random.fold_in(eval_key, c)))
         state = new_state
         epoch_end = (c + 1) * cfg.chunk_epochs
-        res = ChunkResult(c, epoch_end, epoch_end * cfg.steps_per_epoch, m, ev, time.perf_counter() - t0)
+        res = ChunkResult(
+            c, epoch_end, epoch_end * cfg.steps_per_epoch, m, ev, time.perf_counter() - t0
+        )
         results.append(res)
         if on_chunk is not None:
             on_chunk(res, state)

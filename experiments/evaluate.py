@@ -1,6 +1,6 @@
 """Evaluate a trained policy: mean ± std return of deterministic episodes, optional video.
 
-    python -m experiments.evaluate checkpoint=runs/hopper/20261212-101010 episodes=10 render=true
+python -m experiments.evaluate checkpoint=runs/hopper/20261212-101010 episodes=10 render=true
 """
 
 from __future__ import annotations
@@ -36,7 +36,9 @@ def render_episode(env, policy, key, steps: int, path: Path, width: int, height:
     try:
         renderer = mujoco.Renderer(model, height=height, width=width)
     except Exception as e:  # no OpenGL context (set MUJOCO_GL=egl or osmesa)
-        raise UserError(f"cannot create a MuJoCo renderer ({e}); try MUJOCO_GL=egl or osmesa") from None
+        raise UserError(
+            f"cannot create a MuJoCo renderer ({e}); try MUJOCO_GL=egl or osmesa"
+        ) from None
     if camera is None and model.ncam > 0:
         camera = 0
     reset, step = jax.jit(env.reset), jax.jit(env.step)
@@ -80,7 +82,9 @@ def evaluate(cfg) -> dict:
     pp = jax.tree.map(lambda x: x[cfg.run], state.policy_params)
     norm = jax.tree.map(lambda x: x[cfg.run], state.normalizer)
     env = trainer.env
-    fn = jax.jit(lambda k: eval_fn(env, trainer.networks, pp, norm, k, cfg.episodes, env.episode_length))
+    fn = jax.jit(
+        lambda k: eval_fn(env, trainer.networks, pp, norm, k, cfg.episodes, env.episode_length)
+    )
     m = jax.device_get(fn(jax.random.PRNGKey(cfg.seed)))
     out = {k: float(np.asarray(v)) for k, v in m.items()}
     out.update(checkpoint=str(run_dir), run=cfg.run, episodes=cfg.episodes, env=trainer.config.env)

@@ -13,26 +13,47 @@ from demoppo_jax.loop import ChunkResult
 BASE_COLUMNS = ["epoch", "env_steps", "run", "seed", "lfd_ratio"]
 
 
+def _complete(row: dict) -> bool:
+    """A CSV row with every column present and an integer epoch."""
+    if None in row or any(v is None for v in row.values()):  # missing or extra fields
+        return False
+    try:
+        int(row["epoch"])
+    except (KeyError, ValueError):
+        return False
+    return True
+
+
 class RunLogger:
-    def __init__(self, run_dir: Path, seeds: list[int], ratios: list[float], steps_per_epoch: int,
-                 tensorboard: bool = True, resume_epoch: int | None = None):  # fmt: skip
+    def __init__(
+        self,
+        run_dir: Path,
+        seeds: list[int],
+        ratios: list[float],
+        steps_per_epoch: int,
+        tensorboard: bool = True,
+        resume_epoch: int | None = None,
+    ):
         self.run_dir = Path(run_dir)
         self.csv_path = self.run_dir / "metrics.csv"
         self.seeds, self.ratios, self.steps_per_epoch = seeds, ratios, steps_per_epoch
         self.columns: list[str] | None = None
         self.rows: list[dict] = []
         if resume_epoch is not None and self.csv_path.exists():
-            # Keep only rows covered by the checkpoint we resume from.
-            with self.csv_path.open() as f:
+            # Keep only complete rows covered by the checkpoint we resume from (a kill -9 can
+            # leave a half-written last line, and rows newer than the checkpoint are redone).
+            with self.csv_path.open(newline="") as f:
                 reader = csv.DictReader(f)
                 self.columns = reader.fieldnames
-                self.rows = [r for r in reader if int(r["epoch"]) <= resume_epoch]
+                self.rows = [r for r in reader if _complete(r) and int(r["epoch"]) <= resume_epoch]
             self._rewrite()
         self._tb = None
         if tensorboard:
             from tensorboardX import SummaryWriter
 
-            self._tb = [SummaryWriter(str(self.run_dir / "tb" / f"run{r}")) for r in range(len(seeds))]
+            self._tb = [
+                SummaryWriter(str(self.run_dir / "tb" / f"run{r}")) for r in range(len(seeds))
+            ]
 
     def _rewrite(self) -> None:
         tmp = self.csv_path.with_suffix(".csv.tmp")
@@ -49,8 +70,13 @@ class RunLogger:
         for e in range(n_ep):
             epoch = first_epoch + e + 1
             for r in range(n_runs):
-                row = {"epoch": epoch, "env_steps": epoch * self.steps_per_epoch, "run": r,
-                       "seed": self.seeds[r], "lfd_ratio": self.ratios[r]}  # fmt: skip
+                row = {
+                    "epoch": epoch,
+                    "env_steps": epoch * self.steps_per_epoch,
+                    "run": r,
+                    "seed": self.seeds[r],
+                    "lfd_ratio": self.ratios[r],
+                }
                 row.update({k: float(v[r, e]) for k, v in res.metrics.items()})
                 if e == n_ep - 1:
                     row.update({k: float(v[r]) for k, v in res.eval_metrics.items()})
@@ -64,7 +90,9 @@ class RunLogger:
         else:
             self.rows.extend(new_rows)
             with self.csv_path.open("a", newline="") as f:
-                csv.DictWriter(f, fieldnames=self.columns, extrasaction="ignore").writerows(new_rows)
+                csv.DictWriter(f, fieldnames=self.columns, extrasaction="ignore").writerows(
+                    new_rows
+                )
         if self._tb is not None:
             for row in new_rows:
                 w = self._tb[row["run"]]
@@ -93,8 +121,11 @@ class RunLogger:
         for r in range(len(self.seeds)):
             rows = [row for row in self.rows if int(row["run"]) == r]
             for key, style in (("eval/episode_reward", "-"), ("train/episode_return", ":")):
-                pts = [(float(row["env_steps"]), float(row[key])) for row in rows
-                       if row.get(key) not in (None, "") and math.isfinite(float(row[key]))]  # fmt: skip
+                pts = [
+                    (float(row["env_steps"]), float(row[key]))
+                    for row in rows
+                    if row.get(key) not in (None, "") and math.isfinite(float(row[key]))
+                ]
                 if pts:
                     x, y = np.asarray(pts).T
                     label = f"{key.split('/')[0]} seed {self.seeds[r]} ratio {self.ratios[r]:g}"

@@ -8,6 +8,7 @@ learning_curve.png, summary.json.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import signal
 import sys
@@ -55,7 +56,13 @@ def resolve_resume(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     saved_path = run_dir / "config.yaml"
     if not saved_path.exists():
         raise UserError(f"resume={run_dir}: no run there ({saved_path} is missing)")
-    saved = OmegaConf.merge(OmegaConf.structured(schema.RunSchema), OmegaConf.load(saved_path))
+    try:
+        saved = OmegaConf.merge(OmegaConf.structured(schema.RunSchema), OmegaConf.load(saved_path))
+        missing = sorted(OmegaConf.missing_keys(saved))
+    except Exception as e:  # noqa: BLE001 - YAML syntax, wrong types, unknown keys
+        raise UserError(f"resume={run_dir}: {saved_path} is not a valid run config ({e})") from None
+    if missing:
+        raise UserError(f"resume={run_dir}: {saved_path} lacks required key(s) {missing}")
     a = _flat(OmegaConf.to_container(saved, resolve=True))
     b = _flat(OmegaConf.to_container(cfg, resolve=True))
     touched = [t for t in _touched(overrides) if not t.startswith("resume")]
@@ -75,30 +82,52 @@ def resolve_resume(cfg: DictConfig, overrides: list[str]) -> DictConfig:
         if k in touched:
             saved[k] = cfg[k]
     for k in b:
-        if k.startswith("logging.") and any(k == t or k.startswith(t) for t in touched if t.startswith("logging")):
+        if k.startswith("logging.") and any(
+            k == t or k.startswith(t) for t in touched if t.startswith("logging")
+        ):
             OmegaConf.update(saved, k, OmegaConf.select(cfg, k))
     saved.resume = str(run_dir)
     return saved
 
 
 def prepare_run_dir(cfg: DictConfig) -> Path:
+    """The run directory, checked (not created): free of another run, writable, enough disk."""
     if cfg.resume:
-        return Path(cfg.resume)
-    run_dir = Path(cfg.logging.run_dir or f"runs/{cfg.env.name}/{time.strftime('%Y%m%d-%H%M%S')}")
-    if run_dir.exists() and any((run_dir / m).exists() for m in RUN_MARKERS):
-        if not cfg.overwrite:
-            raise UserError(
-                f"{run_dir} already holds a run; pass resume={run_dir} to continue it, "
-                "overwrite=true to replace it, or choose another logging.run_dir"
-            )
+        run_dir = Path(cfg.resume)
+    else:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        run_dir = Path(cfg.logging.run_dir or f"runs/{cfg.env.name}/{stamp}")
+        if run_dir.exists() and any((run_dir / m).exists() for m in RUN_MARKERS):
+            if not cfg.overwrite:
+                raise UserError(
+                    f"{run_dir} already holds a run; pass resume={run_dir} to continue it, "
+                    "overwrite=true to replace it, or choose another logging.run_dir"
+                )
     probe = run_dir
     while not probe.exists():
         probe = probe.parent
-    if not (probe.is_dir() and __import__("os").access(probe, __import__("os").W_OK)):
+    if not probe.is_dir():
+        raise UserError(f"cannot create the run directory {run_dir}: {probe} is not a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
         raise UserError(f"cannot write the run directory {run_dir}: {probe} is not writable")
-    if shutil.disk_usage(probe).free < MIN_FREE_BYTES:
-        raise UserError(f"less than {MIN_FREE_BYTES >> 20} MiB free on the disk of {run_dir}")
+    free = shutil.disk_usage(probe).free
+    if free < MIN_FREE_BYTES:
+        raise UserError(
+            f"only {free >> 20} MiB free on the disk of {run_dir} (at least {MIN_FREE_BYTES >> 20} "
+            "MiB needed for checkpoints and logs)"
+        )
     return run_dir
+
+
+def _warn(msg: str) -> None:
+    print(f"warning: {msg}", file=sys.stderr, flush=True)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write-then-rename: a kill never leaves a truncated file behind."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
 
 
 def _hydra_overrides() -> list[str]:
@@ -129,6 +158,23 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         env = make_env(config)
     except (ConfigError, ValueError, TypeError) as e:
         raise UserError(str(e)) from None
+    if cfg.resume:  # the checkpoint must belong to this exact training computation
+        if not ckpt.checkpoint_steps(cfg.resume):
+            where = Path(cfg.resume) / "checkpoints"
+            raise UserError(
+                f"resume={cfg.resume}: no checkpoint in {where} (the run stopped before its first "
+                f"one); start it again with logging.run_dir={cfg.resume} overwrite=true"
+            )
+        try:
+            saved_cfg = ckpt.read_config(cfg.resume)
+        except ckpt.CheckpointError as e:
+            raise UserError(f"resume={cfg.resume}: {e}") from None
+        mism = ckpt.config_mismatch(saved_cfg, config)
+        if mism:
+            raise UserError(
+                f"checkpoint in {cfg.resume} belongs to another config; "
+                "mismatching keys: " + "; ".join(mism)
+            )
     demos = load_demo_frames(config, env)
     run_dir = prepare_run_dir(cfg)
     try:
@@ -138,31 +184,38 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
 
     import jax
 
-    start_chunk, resume_epoch = 0, None
+    start_chunk, resume_epoch, step, skipped = 0, None, None, []
     if cfg.resume:
-        saved_cfg = ckpt.read_config(run_dir)
-        mism = ckpt.config_mismatch(saved_cfg, config)
-        if mism:
-            raise UserError(f"checkpoint in {run_dir} belongs to another config: " + "; ".join(mism))
         abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
         if trainer.mesh is not None:
             shard = trainer.state_shardings(abstract)
-            abstract = jax.tree.map(lambda a, s: jax.ShapeDtypeStruct(a.shape, a.dtype, sharding=s), abstract, shard)
+            abstract = jax.tree.map(
+                lambda a, s: jax.ShapeDtypeStruct(a.shape, a.dtype, sharding=s), abstract, shard
+            )
         try:
-            state, progress, step = ckpt.restore(run_dir, abstract)
+            state, progress, step = ckpt.restore(run_dir, abstract, warn=_warn)
         except ckpt.CheckpointError as e:
-            raise UserError(str(e)) from None
+            raise UserError(f"resume={run_dir}: {e}") from None
         start_chunk = int(progress["chunk"]) + 1
         resume_epoch = int(progress["epoch"])
-        print(f"resuming {run_dir} from epoch {resume_epoch} (checkpoint {step})")
+        skipped = [s for s in ckpt.checkpoint_steps(run_dir) if s > step]
     # WRITE THE RUN DIRECTORY
     if not cfg.resume and cfg.overwrite:
         for m in ("checkpoints", "tb", "metrics.csv", "summary.json", "learning_curve.png"):
             p = run_dir / m
             shutil.rmtree(p) if p.is_dir() else p.unlink(missing_ok=True)
+    if skipped:
+        moved = ckpt.set_aside(run_dir, newer_than=step)
+        _warn(
+            f"resuming from the older checkpoint {step}: newer checkpoint(s) {skipped} are "
+            f"unreadable (kept as {', '.join(m.name for m in moved)}); metrics.csv rows after "
+            f"epoch {resume_epoch} are dropped and recomputed"
+        )
+    if cfg.resume:
+        print(f"resuming {run_dir} from epoch {resume_epoch} (checkpoint {step})")
     run_dir.mkdir(parents=True, exist_ok=True)
-    OmegaConf.save(cfg, run_dir / "config.yaml")
-    (run_dir / "train_config.json").write_text(json.dumps(config.to_dict(), indent=2))
+    _write_atomic(run_dir / "config.yaml", OmegaConf.to_yaml(cfg))
+    _write_atomic(run_dir / "train_config.json", json.dumps(config.to_dict(), indent=2))
     print(f"run directory: {run_dir.absolute()}")
     if not cfg.resume:
         state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
@@ -171,7 +224,9 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
 
     seeds = [config.seed + i for i in range(config.seeds) for _ in config.ratios]
     ratios = [r for _ in range(config.seeds) for r in config.ratios]
-    logger = RunLogger(run_dir, seeds, ratios, config.steps_per_epoch, cfg.logging.tensorboard, resume_epoch)
+    logger = RunLogger(
+        run_dir, seeds, ratios, config.steps_per_epoch, cfg.logging.tensorboard, resume_epoch
+    )
     saver = ckpt.Checkpointer(run_dir, keep=cfg.logging.keep_checkpoints)
     n_chunks = config.num_epochs // config.chunk_epochs
     total_steps = config.num_epochs * config.steps_per_epoch
@@ -179,8 +234,14 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     if cfg.logging.progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=total_steps, initial=start_chunk * config.chunk_epochs * config.steps_per_epoch,
-                   unit="step", unit_scale=True, dynamic_ncols=True, file=sys.stdout)  # fmt: skip
+        bar = tqdm(
+            total=total_steps,
+            initial=start_chunk * config.chunk_epochs * config.steps_per_epoch,
+            unit="step",
+            unit_scale=True,
+            dynamic_ncols=True,
+            file=sys.stdout,
+        )
     stop = {"signal": None}
 
     def on_signal(signum, _frame):
@@ -189,22 +250,33 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         print(f"\nsignal {signum}: finishing the current chunk, then checkpointing", flush=True)
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    last_saved = {"chunk": start_chunk - 1}
+    last_saved = {"chunk": start_chunk - 1, "epoch": resume_epoch}
+    last_logged = {"res": None}
     t_start = time.perf_counter()
 
     def save(res, st):
-        saver.save(res.epoch_end, st, config, {"chunk": res.chunk, "epoch": res.epoch_end,
-                                               "env_steps": res.env_steps})  # fmt: skip
-        last_saved["chunk"] = res.chunk
+        saver.save(
+            res.epoch_end,
+            st,
+            config,
+            {"chunk": res.chunk, "epoch": res.epoch_end, "env_steps": res.env_steps},
+        )
+        last_saved["chunk"], last_saved["epoch"] = res.chunk, res.epoch_end
 
     def on_chunk(res, st):
         logger.log_chunk(res)
-        if (res.chunk + 1) % cfg.logging.checkpoint_every == 0 or res.chunk == n_chunks - 1 or stop["signal"]:
+        last_logged["res"] = res
+        if (
+            (res.chunk + 1) % cfg.logging.checkpoint_every == 0
+            or res.chunk == n_chunks - 1
+            or stop["signal"]
+        ):
             save(res, st)
         if bar is not None:
             ev = res.eval_metrics.get("eval/episode_reward")
             tr = res.metrics["train/episode_return"][:, -1]
-            post = {"steps/s": f"{config.steps_per_epoch * config.chunk_epochs * config.num_runs / res.seconds:,.0f}"}
+            sps = config.steps_per_epoch * config.chunk_epochs * config.num_runs / res.seconds
+            post = {"steps/s": f"{sps:,.0f}"}
             post["train_return"] = f"{float(jax.numpy.nanmean(tr)):.1f}" if tr.size else "-"
             if ev is not None:
                 post["eval_return"] = f"{float(ev.mean()):.1f}"
@@ -213,13 +285,28 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
             bar.set_postfix(post)
             bar.update(config.chunk_epochs * config.steps_per_epoch)
 
-    code = 0
-    results = []
+    code, error = 0, None
     try:
-        state, results = run_chunks(trainer, state, start_chunk=start_chunk, num_chunks=n_chunks,
-                                    on_chunk=on_chunk, should_stop=lambda: stop["signal"] is not None)  # fmt: skip
+        state, _ = run_chunks(
+            trainer,
+            state,
+            start_chunk=start_chunk,
+            num_chunks=n_chunks,
+            on_chunk=on_chunk,
+            should_stop=lambda: bool(stop["signal"]),
+        )
+        res = last_logged["res"]
+        if stop["signal"] and res is not None and last_saved["chunk"] != res.chunk:
+            pass  # save(res, state)  # the signal came after this chunk's checkpoint decision
     except NonFiniteError as e:
-        print(f"\nerror: {e} (run dir {run_dir})", file=sys.stderr)
+        ep = last_saved["epoch"]
+        kept = "no checkpoint" if ep is None else f"checkpoint {ep} in {run_dir / 'checkpoints'}"
+        error = str(e)
+        print(
+            f"\nerror: {e}. Kept untouched: {kept} and metrics.csv up to the last good chunk; "
+            f"once the cause is fixed, resume={run_dir} continues from it",
+            file=sys.stderr,
+        )
         code = 3
     finally:
         for s, h in old.items():
@@ -229,7 +316,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         saver.close()
         logger.close()
     png = logger.plot() if cfg.logging.plot else None
-    last = results[-1] if results else None
+    last = last_logged["res"]
     summary = {
         "run_dir": str(run_dir.absolute()),
         "env": config.env,
@@ -238,11 +325,21 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         "wall_s": time.perf_counter() - t_start,
         "interrupted": stop["signal"] is not None,
         "status": "nonfinite" if code == 3 else ("interrupted" if stop["signal"] else "done"),
+        "error": error,
+        "last_checkpoint": last_saved["epoch"],
         "eval_return": {k: v.tolist() for k, v in last.eval_metrics.items()} if last else {},
     }
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    print(f"results: {run_dir.absolute()} (metrics.csv, checkpoints/, "
-          f"{'learning_curve.png, ' if png else ''}tb/, summary.json)")  # fmt: skip
+    _write_atomic(run_dir / "summary.json", json.dumps(summary, indent=2))
+    if stop["signal"] and code == 0:
+        print(
+            f"interrupted by signal {stop['signal']} after epoch {summary['epochs']} "
+            f"(checkpoint {last_saved['epoch']}); continue with: "
+            f"python -m experiments.run resume={run_dir}"
+        )
+    print(
+        f"results: {run_dir.absolute()} (metrics.csv, checkpoints/, "
+        f"{'learning_curve.png, ' if png else ''}tb/, summary.json)"
+    )
     if last and "eval/episode_reward" in last.eval_metrics:
         r = last.eval_metrics["eval/episode_reward"]
         print(f"final eval return: {r.mean():.2f} ± {r.std():.2f} over {len(r)} run(s)")

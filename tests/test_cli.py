@@ -47,7 +47,13 @@ def full_run(tmp_path_factory):
 def test_run_writes_outputs(full_run):
     d, summary = full_run
     assert summary["exit_code"] == 0 and summary["epochs"] == 8
-    for f in ("config.yaml", "metrics.csv", "learning_curve.png", "summary.json", "train_config.json"):
+    for f in (
+        "config.yaml",
+        "metrics.csv",
+        "learning_curve.png",
+        "summary.json",
+        "train_config.json",
+    ):
         assert (d / f).is_file(), f
     assert (d / "checkpoints").is_dir() and len(list((d / "checkpoints").iterdir())) == 3  # keep 3
     rows = _rows(d)
@@ -93,7 +99,7 @@ BAD = [
     (["total_steps=-5"], "total_steps"),
     (["seeds=0"], "seeds"),
     (["lfd.num_clusters=0"], "num_clusters"),
-    (["lfd.num_clusters=100000"], "num_clusters"),
+    (["lfd.ratio=0.2", "lfd.num_clusters=100000"], "num_clusters"),
     (["lfd.threshold_mode=median"], "threshold_mode"),
     (["ppo.gamma=1.5"], "gamma"),
     (["ppo.activation=sigmoid"], "activation"),

@@ -20,11 +20,18 @@ def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
         f"expert.dir={tmp_path / 'expert'}",
     ]
     if algo == "ppo":
-        args += ["expert.total_steps=256",
-                 'expert.ppo_overrides=["preset=tiny","logging.progress=false","num_eval_envs=0"]']  # fmt: skip
+        args += [
+            "expert.total_steps=256",
+            'expert.ppo_overrides=["preset=tiny","logging.progress=false","num_eval_envs=0"]',
+        ]
     else:
-        args += ["expert.total_steps=600", "expert.sac.num_envs=4", "expert.sac.batch_size=16",
-                 "expert.sac.min_replay_size=32", "expert.sac.grad_updates_per_step=1"]  # fmt: skip
+        args += [
+            "expert.total_steps=600",
+            "expert.sac.num_envs=4",
+            "expert.sac.batch_size=16",
+            "expert.sac.min_replay_size=32",
+            "expert.sac.grad_updates_per_step=1",
+        ]
     make_demos.main(args)
     ds = demos.load(out, env="probe_reach")
     assert ds.num_frames == 3 * 8 and ds.meta["num_episodes"] == 3
@@ -32,8 +39,15 @@ def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
     assert np.isfinite(ds.meta["return_mean"])
     # Regenerate from the saved expert: same policy, same seed -> identical frames.
     out2 = tmp_path / "again.npz"
-    make_demos.main(["env=probe_reach", f"expert.algo={algo}", f"expert.checkpoint={tmp_path / 'expert'}",
-                     "episodes=3", f"out={out2}"])  # fmt: skip
+    make_demos.main(
+        [
+            "env=probe_reach",
+            f"expert.algo={algo}",
+            f"expert.checkpoint={tmp_path / 'expert'}",
+            "episodes=3",
+            f"out={out2}",
+        ]
+    )
     ds2 = demos.load(out2, env="probe_reach")
     np.testing.assert_array_equal(np.asarray(ds.action), np.asarray(ds2.action))
     assert "demos:" in capsys.readouterr().out
@@ -43,6 +57,11 @@ def test_bad_algo_and_missing_checkpoint(tmp_path):
     with pytest.raises(SystemExit):
         make_demos.main(["env=probe_reach", "expert.algo=dqn", f"out={tmp_path / 'x.npz'}"])
     with pytest.raises(SystemExit):
-        make_demos.main(["env=probe_reach", f"expert.checkpoint={tmp_path / 'none'}",
-                         f"out={tmp_path / 'x.npz'}"])  # fmt: skip
+        make_demos.main(
+            [
+                "env=probe_reach",
+                f"expert.checkpoint={tmp_path / 'none'}",
+                f"out={tmp_path / 'x.npz'}",
+            ]
+        )
     assert not (tmp_path / "x.npz").exists()

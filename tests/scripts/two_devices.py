@@ -23,10 +23,16 @@ demos = DemoFrames(obs, obs[::-1], obs, jnp.ones(256), jnp.zeros(256))
 
 
 def run(num_devices):
-    cfg = TrainConfig(env="probe_reach", total_steps=8 * 16 * 4, epochs_per_chunk=2, seeds=2,
-                      num_eval_envs=0, num_devices=num_devices,
-                      ppo=PPOConfig(num_envs=8, unroll_length=16, num_minibatches=4, update_epochs=2),
-                      lfd=LfDConfig(ratio=ratio, num_clusters=3))
+    cfg = TrainConfig(
+        env="probe_reach",
+        total_steps=8 * 16 * 4,
+        epochs_per_chunk=2,
+        seeds=2,
+        num_eval_envs=0,
+        num_devices=num_devices,
+        ppo=PPOConfig(num_envs=8, unroll_length=16, num_minibatches=4, update_epochs=2),
+        lfd=LfDConfig(ratio=ratio, num_clusters=3),
+    )
     tr = make_train(cfg, demos=demos if ratio > 0 else None)
     ts = tr.init_runs(tr.run_keys(), tr.run_ratios())
     ms = []
@@ -46,9 +52,24 @@ def rel(x, y):
     return float(np.max(np.abs(x - y) / (np.abs(x) + 1e-6))) if x.size else 0.0
 
 
-metric_diff = max(rel(x[key], y[key]) for x, y in zip(ma, mb) for key in x if key.startswith("train/")
-                  and np.all(np.isfinite(x[key])))
-param_diff = max(rel(x, y) for x, y in zip(jax.tree.leaves(a.policy_params), jax.tree.leaves(b.policy_params)))
+metric_diff = max(
+    rel(x[key], y[key])
+    for x, y in zip(ma, mb)
+    for key in x
+    if key.startswith("train/") and np.all(np.isfinite(x[key]))
+)
+param_diff = max(
+    rel(x, y) for x, y in zip(jax.tree.leaves(a.policy_params), jax.tree.leaves(b.policy_params))
+)
 devices_b = sorted({d.id for d in b.env_state.obs.sharding.device_set})
-print(json.dumps({"metric_diff": metric_diff, "param_diff": param_diff, "sharding_2": sb,
-                  "devices_2": devices_b, "compiles": [ca, cb]}))
+print(
+    json.dumps(
+        {
+            "metric_diff": metric_diff,
+            "param_diff": param_diff,
+            "sharding_2": sb,
+            "devices_2": devices_b,
+            "compiles": [ca, cb],
+        }
+    )
+)
