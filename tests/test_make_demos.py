@@ -1,4 +1,4 @@
-"""make_demos: a tiny expert (ours / Brax SAC) on the probe env yields a dataset that round-trips."""
+"""make_demos: a tiny expert (ours or Brax SAC) on the probe env gives a round-tripping dataset."""
 
 from __future__ import annotations
 
