@@ -297,7 +297,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         )
         res = last_logged["res"]
         if stop["signal"] and res is not None and last_saved["chunk"] != res.chunk:
-            pass  # save(res, state)  # the signal came after this chunk's checkpoint decision
+            save(res, state)  # the signal came after this chunk's checkpoint decision
     except NonFiniteError as e:
         ep = last_saved["epoch"]
         kept = "no checkpoint" if ep is None else f"checkpoint {ep} in {run_dir / 'checkpoints'}"
