@@ -529,6 +529,9 @@ def save(dataset: DemoDataset, path: str | os.PathLike) -> Path:
             np.savez(f, **arrays, **{META_KEY: np.array(header)})
             f.flush()
             os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual file mode
         os.replace(tmp, path)
     except BaseException:
         try:
