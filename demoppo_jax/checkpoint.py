@@ -18,7 +18,7 @@ from typing import Any
 import jax
 import orbax.checkpoint as ocp
 
-from demoppo_jax.config import TrainConfig
+from demoppo_jax.config import TrainConfig, flatten
 
 log = logging.getLogger(__name__)
 CHECKPOINT_DIR = "checkpoints"
@@ -145,20 +145,8 @@ def read_config(run_dir: str | Path, step: int | None = None) -> TrainConfig:
 
 def config_mismatch(saved: TrainConfig, current: TrainConfig, ignore=("total_steps",)) -> list[str]:
     """Keys whose values differ between two configs (flattened, dotted), minus ``ignore``."""
-
-    def flat(d, prefix=""):
-        out = {}
-        for k, v in d.items():
-            if isinstance(v, dict):
-                out.update(flat(v, f"{prefix}{k}."))
-            else:
-                out[f"{prefix}{k}"] = list(v) if isinstance(v, tuple) else v
-        return out
-
-    a, b = (
-        flat(json.loads(json.dumps(saved.to_dict()))),
-        flat(json.loads(json.dumps(current.to_dict()))),
-    )
+    a = flatten(json.loads(json.dumps(saved.to_dict())))
+    b = flatten(json.loads(json.dumps(current.to_dict())))
     return [f"{k}: saved={a.get(k)!r} now={b.get(k)!r}" for k in sorted(set(a) | set(b))
             if k not in ignore and a.get(k) != b.get(k)]  # fmt: skip
 

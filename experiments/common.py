@@ -20,6 +20,26 @@ def fail(msg: str, code: int = 2) -> None:
     raise SystemExit(code)
 
 
+def run_compose_app(config_name: str, fn, argv: list[str] | None = None):
+    """Composes ``conf/<config_name>.yaml`` with ``argv`` overrides and calls ``fn(cfg)``.
+
+    User errors and Hydra override errors become one-line messages with exit status 2.
+    """
+    from hydra import compose, initialize_config_dir
+
+    conf_dir = Path(__file__).parent / "conf"
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        with initialize_config_dir(config_dir=str(conf_dir.absolute()), version_base="1.3"):
+            return fn(compose(config_name, overrides=argv))
+    except UserError as e:
+        fail(str(e))
+    except Exception as e:  # Hydra/OmegaConf override errors
+        if type(e).__module__.startswith(("hydra", "omegaconf")):
+            fail(str(e).splitlines()[0])
+        raise
+
+
 def set_precision(precision: str) -> None:
     """Sets jax_default_matmul_precision (MuJoCo Playground recommends 'highest' for MJX)."""
     allowed = ("highest", "high", "default", "float32", "tensorfloat32", "bfloat16")

@@ -6,14 +6,9 @@ python -m experiments.evaluate checkpoint=runs/hopper/20261212-101010 episodes=1
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-
-from experiments.common import UserError, fail, set_precision
-
-CONF_DIR = Path(__file__).parent / "conf"
+from experiments.common import UserError, run_compose_app, set_precision
 
 
 def _mj_model(env):
@@ -101,17 +96,7 @@ def evaluate(cfg) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    argv = sys.argv[1:] if argv is None else argv
-    try:
-        with initialize_config_dir(config_dir=str(CONF_DIR.absolute()), version_base="1.3"):
-            cfg = compose("evaluate", overrides=argv)
-            evaluate(cfg)
-    except UserError as e:
-        fail(str(e))
-    except Exception as e:
-        if type(e).__module__.startswith(("hydra", "omegaconf")):
-            fail(str(e).splitlines()[0])
-        raise
+    run_compose_app("evaluate", evaluate, argv)
 
 
 if __name__ == "__main__":

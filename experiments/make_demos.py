@@ -17,13 +17,12 @@ import time
 import warnings
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
+from hydra import compose
 from omegaconf import DictConfig, OmegaConf
 
 from experiments import schema
-from experiments.common import UserError, fail, set_precision
+from experiments.common import UserError, run_compose_app, set_precision
 
-CONF_DIR = Path(__file__).parent / "conf"
 # Mean return under which the expert is reported as weak (published SAC/PPO results on the
 # Gym/Brax versions of these bodies reach well above these; the robots have no reference).
 MIN_RETURN = {"hopper": 2500.0, "ant": 3000.0, "humanoid": 5000.0, "swimmer": 80.0}
@@ -221,17 +220,7 @@ def make_demos(cfg: DictConfig) -> Path:
 
 def main(argv: list[str] | None = None) -> None:
     schema.register()
-    argv = sys.argv[1:] if argv is None else argv
-    try:
-        with initialize_config_dir(config_dir=str(CONF_DIR.absolute()), version_base="1.3"):
-            cfg = compose("make_demos", overrides=argv)
-            make_demos(cfg)
-    except UserError as e:
-        fail(str(e))
-    except Exception as e:  # Hydra override errors
-        if type(e).__module__.startswith(("hydra", "omegaconf")):
-            fail(str(e).splitlines()[0])
-        raise
+    run_compose_app("make_demos", make_demos, argv)
 
 
 if __name__ == "__main__":

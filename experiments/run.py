@@ -19,6 +19,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from demoppo_jax.config import flatten
 from experiments import schema
 from experiments.common import UserError, fail, load_demo_frames, set_precision
 
@@ -28,16 +29,6 @@ schema.register()
 RESUME_MUTABLE = ("total_steps", "logging.", "resume", "overwrite", "num_eval_envs")
 RUN_MARKERS = ("config.yaml", "metrics.csv", "checkpoints")
 MIN_FREE_BYTES = 200 * 2**20
-
-
-def _flat(d, prefix=""):
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 def _touched(overrides: list[str]) -> list[str]:
@@ -63,8 +54,8 @@ def resolve_resume(cfg: DictConfig, overrides: list[str]) -> DictConfig:
         raise UserError(f"resume={run_dir}: {saved_path} is not a valid run config ({e})") from None
     if missing:
         raise UserError(f"resume={run_dir}: {saved_path} lacks required key(s) {missing}")
-    a = _flat(OmegaConf.to_container(saved, resolve=True))
-    b = _flat(OmegaConf.to_container(cfg, resolve=True))
+    a = flatten(OmegaConf.to_container(saved, resolve=True))
+    b = flatten(OmegaConf.to_container(cfg, resolve=True))
     touched = [t for t in _touched(overrides) if not t.startswith("resume")]
     bad = [
         f"{k}: saved={a.get(k)!r} requested={b.get(k)!r}"
