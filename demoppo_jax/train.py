@@ -257,8 +257,21 @@ class Trainer:
 
     @functools.cached_property
     def init_runs(self):
-        fn = jax.vmap(self.init)
+        """jit: (keys [R], ratios [R]) -> batched state. Runs are initialised with ``lax.map``
+        (sequentially): a vmapped orthogonal initialiser batches LAPACK QR, which deadlocks
+        jaxlib 0.10's CPU runtime for >= 6 runs on 2 cores."""
+
+        def fn(keys, ratios):
+            return jax.lax.map(lambda kr: self.init(*kr), (keys, ratios))
+
         return jax.jit(fn, out_shardings=self._state_shardings(fn))
+
+    def train_runs(self):
+        """Trains every run (seeds x ratios) to the end in one program: (state, metrics [R, E])."""
+        state = self.init_runs(self.run_keys(), self.run_ratios())
+        n = self.config.num_epochs
+        fn = jax.jit(jax.vmap(lambda ts, d: self.run_epochs(ts, d, n), in_axes=(0, None)))
+        return fn(state, self.demos)
 
     @functools.cached_property
     def chunk(self):

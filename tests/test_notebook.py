@@ -1,0 +1,94 @@
+"""Runs ``notebooks/quickstart.ipynb`` top to bottom, the way a reader would.
+
+No nbformat / nbclient: the .ipynb JSON is parsed with ``json`` and every code cell is
+``exec``'d in order in one shared namespace (shell / magic lines starting with ``!`` or ``%``
+are skipped), with matplotlib's non-interactive Agg backend and a temporary working directory
+(the notebook writes its demos and checkpoints under ``./quickstart_out``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOK = ROOT / "notebooks" / "quickstart.ipynb"
+
+
+def _load() -> dict:
+    return json.loads(NOTEBOOK.read_text(encoding="utf-8"))
+
+
+def _code_cells(nb: dict) -> list[str]:
+    """Code-cell sources without shell (``!``) and magic (``%``) lines."""
+    out = []
+    for cell in nb["cells"]:
+        if cell["cell_type"] != "code":
+            continue
+        src = cell["source"]
+        src = "".join(src) if isinstance(src, list) else src
+        keep = [ln for ln in src.splitlines() if not ln.lstrip().startswith(("!", "%"))]
+        out.append("\n".join(keep) + "\n")
+    return out
+
+
+def test_notebook_is_valid_and_clean():
+    nb = _load()
+    assert nb["nbformat"] == 4
+    assert nb["metadata"]["kernelspec"]["language"] == "python"
+    cells = nb["cells"]
+    assert cells[0]["cell_type"] == "markdown"
+    for i, cell in enumerate(cells):
+        assert cell["cell_type"] in ("markdown", "code"), i
+        if cell["cell_type"] == "code":
+            assert cell.get("outputs") == [], f"cell {i} has stored outputs"
+    for i, src in enumerate(_code_cells(nb)):
+        compile(src, f"{NOTEBOOK.name}[code cell {i}]", "exec")  # SyntaxError names the cell
+    text = json.dumps(nb)
+    for api in ("envs.names()", "jax.jit(jax.vmap(trainer.train))(keys)", "run_chunks(",
+                "record_episodes(", "from_arrays(", "frames_from_dataset(", "lfd_sweep=",
+                "Checkpointer(", "load_policy("):  # fmt: skip
+        assert api in text, api
+
+
+@pytest.mark.timeout(180, method="thread")  # "thread": a hang inside XLA fails, not stalls
+def test_notebook_runs_top_to_bottom(tmp_path, monkeypatch):
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {"__name__": "__main__"}
+    try:
+        for i, src in enumerate(_code_cells(_load())):
+            exec(compile(src, f"{NOTEBOOK.name}[code cell {i}]", "exec"), ns)
+    finally:
+        plt.close("all")
+
+    cfg = ns["config"]
+    # Section 3: both training paths ran for every epoch and every seed, and learned something.
+    ret = ns["ppo_metrics"]["train/episode_return"]
+    assert ret.shape == (cfg.seeds, cfg.num_epochs)
+    assert np.all(np.isfinite(ret))
+    eval_curve = ns["eval_curve"]
+    assert eval_curve.shape == (1 + cfg.num_epochs // cfg.chunk_epochs, cfg.seeds)
+    assert eval_curve[-1].mean() > eval_curve[0].mean() + 0.5  # probe_reach: 6.3 -> 8 optimum
+    # Section 4: the dataset round-tripped and the LfD metrics are in range.
+    ds = ns["dataset"]
+    assert ds.num_episodes == 64 and ds.env == "probe_reach"
+    assert ns["demo_path"].is_file()
+    frac = ns["lfd_metrics"]["lfd/selected_frac"]
+    stop = ns["lfd_config"].lfd.stop_epoch
+    assert frac.shape == (cfg.seeds, cfg.num_epochs)
+    assert np.all((frac >= 0) & (frac <= 1)) and frac[:, :stop].mean() > 0
+    assert np.all(ns["lfd_metrics"]["lfd/obs_inertia"] >= 0)
+    # Section 5: one program, seeds x ratios runs.
+    sweep = ns["sweep_config"]
+    assert ns["sweep_return"].shape == (sweep.seeds, 3, cfg.num_epochs)
+    assert np.all(np.isfinite(ns["sweep_return"]))
+    # Section 6: the checkpoint exists and the loaded policy is the trained one.
+    assert (tmp_path / "quickstart_out" / "ppo_run" / "checkpoints").is_dir()
+    assert ns["same"]
