@@ -26,7 +26,10 @@ def render_episode(env, policy, key, steps: int, path: Path, width: int, height:
     import mujoco
     import numpy as np
 
-    model = _mj_model(env)
+    reset, step = jax.jit(env.reset), jax.jit(env.step)
+    state = reset(key)
+    # Envs that randomise the model per episode (jaka's button) provide the episode's model.
+    model = env.mj_model_for(state) if hasattr(env, "mj_model_for") else _mj_model(env)
     data = mujoco.MjData(model)
     try:
         renderer = mujoco.Renderer(model, height=height, width=width)
@@ -36,8 +39,6 @@ def render_episode(env, policy, key, steps: int, path: Path, width: int, height:
         ) from None
     if camera is None and model.ncam > 0:
         camera = 0
-    reset, step = jax.jit(env.reset), jax.jit(env.step)
-    state = reset(key)
     frames = []
     for _ in range(steps):
         ps = state.pipeline_state

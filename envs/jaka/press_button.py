@@ -232,6 +232,12 @@ class JakaPressButton(Env):
         would not carry along with a mocap body) at ``button_pos``; per env under vmap."""
         return self.sys.replace(body_pos=self.sys.body_pos.at[self._button_body].set(button_pos))
 
+    def mj_model_for(self, state: State) -> mujoco.MjModel:
+        """A MuJoCo (C) model copy with this episode's button placed, for rendering."""
+        m = copy.copy(self.mj_model)
+        m.body_pos[self._button_body] = np.asarray(state.info["button_pos"])
+        return m
+
     def n_obstacle_contacts(self, data: mjx.Data) -> jax.Array:
         """Arm-obstacle contacts with penetration (the obstacle only pairs with arm geoms)."""
         con = _contact(data)
