@@ -54,6 +54,9 @@ def render_episode(env, policy, key, steps: int, path: Path, width: int, height:
         if float(state.done) > 0:
             break
     fps = round(1.0 / float(getattr(env, "dt", 0.02)))
+    import imageio_ffmpeg  # ships an ffmpeg binary: no system ffmpeg needed
+
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     mediapy.write_video(str(path), frames, fps=fps)
     return path
 
