@@ -1,6 +1,10 @@
 """Start vs final fingertip-tomato distance of a trained InMoov policy: python bench/robot_distance.py <run dir>."""
 
-import jax, jax.numpy as jnp, numpy as np, sys
+import sys
+
+import jax
+import numpy as np
+
 from demoppo_jax import checkpoint as ckpt
 
 policy, trainer, state = ckpt.load_policy(sys.argv[1])
@@ -23,8 +27,7 @@ def roll(key):
 
 d0, ds = roll(jax.random.PRNGKey(7))
 d0, ds = np.asarray(d0), np.asarray(ds)
-print("distance after step 1 m: %.3f ± %.3f" % (ds[0].mean(), ds[0].std()))
+print(f"distance after step 1 m: {ds[0].mean():.3f} ± {ds[0].std():.3f}")
 print(
-    "final distance m: %.3f ± %.3f; min over episode %.3f; frac within 0.1 m at end %.2f"
-    % (ds[-1].mean(), ds[-1].std(), ds.min(0).mean(), (ds[-1] < 0.1).mean())
+    f"final distance m: {ds[-1].mean():.3f} ± {ds[-1].std():.3f}; min over episode {ds.min(0).mean():.3f}; frac within 0.1 m at end {(ds[-1] < 0.1).mean():.2f}"
 )
