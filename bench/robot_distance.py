@@ -1,4 +1,7 @@
-"""Start vs final fingertip-tomato distance of a trained InMoov policy: python bench/robot_distance.py <run dir>."""
+"""Start vs final fingertip-tomato distance of a trained InMoov policy.
+
+    python bench/robot_distance.py <run dir>
+"""
 
 import sys
 
@@ -9,25 +12,22 @@ from demoppo_jax import checkpoint as ckpt
 
 policy, trainer, state = ckpt.load_policy(sys.argv[1])
 env = trainer.env.unwrapped
-n = 8
+N, T = 8, trainer.env.episode_length
 
 
 @jax.jit
 def roll(key):
-    s = jax.vmap(env.reset)(jax.random.split(key, n))
-    d0 = -s.metrics["reward_distance"]
+    s = jax.vmap(env.reset)(jax.random.split(key, N))
 
     def f(s, _):
         s = jax.vmap(env.step)(s, policy(s.obs))
         return s, -s.metrics["reward_distance"]
 
-    s, ds = jax.lax.scan(f, s, None, length=200)
-    return d0, ds
+    return jax.lax.scan(f, s, None, length=T)[1]
 
 
-d0, ds = roll(jax.random.PRNGKey(7))
-d0, ds = np.asarray(d0), np.asarray(ds)
-print(f"distance after step 1 m: {ds[0].mean():.3f} ± {ds[0].std():.3f}")
-print(
-    f"final distance m: {ds[-1].mean():.3f} ± {ds[-1].std():.3f}; min over episode {ds.min(0).mean():.3f}; frac within 0.1 m at end {(ds[-1] < 0.1).mean():.2f}"
-)
+ds = np.asarray(roll(jax.random.PRNGKey(7)))  # [T, N] distance after each step
+print(f"distance after step 1: {ds[0].mean():.3f} ± {ds[0].std():.3f} m")
+print(f"distance at the end:   {ds[-1].mean():.3f} ± {ds[-1].std():.3f} m")
+print(f"closest in episode:    {ds.min(0).mean():.3f} m; within 0.1 m at the end: "
+      f"{(ds[-1] < 0.1).mean():.0%}")  # fmt: skip
