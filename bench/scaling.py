@@ -298,18 +298,8 @@ def format_table(rows: list[dict]) -> str:
                 notes,
             )
         )
-    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h)
-              for i, h in enumerate(head)]  # fmt: skip
     left = {0, 1, len(head) - 1}
-
-    def line(cells):
-        return "  ".join(
-            c.ljust(w) if i in left else c.rjust(w)
-            for i, (c, w) in enumerate(zip(cells, widths, strict=True))
-        ).rstrip()
-
-    sep = "  ".join("-" * w for w in widths)
-    return "\n".join([line(head), sep] + [line(b) for b in body])
+    return tp.render_table(head, body, left=lambda i: i in left)
 
 
 def main(argv: Sequence[str] | None = None) -> dict:

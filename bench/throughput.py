@@ -642,6 +642,21 @@ def _fmt_sps(x) -> str:
     return f"{x:,.0f}"
 
 
+def render_table(head, body, left) -> str:
+    """Aligned text table; ``left(i)`` says whether column ``i`` is left-aligned."""
+    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h)
+              for i, h in enumerate(head)]  # fmt: skip
+
+    def line(cells):
+        return "  ".join(
+            c.ljust(w) if left(i) else c.rjust(w)
+            for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+        ).rstrip()
+
+    sep = "  ".join("-" * w for w in widths)
+    return "\n".join([line(head), sep] + [line(b) for b in body])
+
+
 def format_table(rows: list[dict]) -> str:
     head = ("env", "what", "num_envs", "steps/s", "compile s", "notes")
     body = []
@@ -657,18 +672,7 @@ def format_table(rows: list[dict]) -> str:
                 str(r.get("notes", "")),
             )
         )
-    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h)
-              for i, h in enumerate(head)]  # fmt: skip
-    right = {2, 3, 4}
-
-    def line(cells):
-        return "  ".join(
-            c.rjust(w) if i in right else c.ljust(w)
-            for i, (c, w) in enumerate(zip(cells, widths, strict=True))
-        ).rstrip()
-
-    sep = "  ".join("-" * w for w in widths)
-    return "\n".join([line(head), sep] + [line(b) for b in body])
+    return render_table(head, body, left=lambda i: i not in (2, 3, 4))
 
 
 def _run_part(rows: list[dict], fn, env_name, what, num_envs, *a, **kw):
