@@ -1,6 +1,6 @@
 """Start vs final fingertip-tomato distance of a trained InMoov policy.
 
-    python bench/robot_distance.py <run dir>
+python bench/robot_distance.py <run dir>
 """
 
 import sys

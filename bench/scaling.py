@@ -30,7 +30,6 @@ os.environ.setdefault("NCCL_NVLS_ENABLE", "0")  # the GPU hosts require NVLink m
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 import datetime  # noqa: E402
-import json  # noqa: E402
 import math  # noqa: E402
 import shlex  # noqa: E402
 import sys  # noqa: E402
@@ -332,9 +331,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
         "results": rows,
     }  # fmt: skip
     if args.json:
-        path = Path(args.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(result, indent=2, default=float) + "\n")
+        tp.write_json(args.json, result)
     print(
         f"\ndevice: {jax.device_count()} x {dev.device_kind} ({dev.platform}); "
         f"jax {result['versions']['jax']}, mjx {result['versions']['mujoco-mjx']}; "

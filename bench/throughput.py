@@ -642,6 +642,13 @@ def _fmt_sps(x) -> str:
     return f"{x:,.0f}"
 
 
+def write_json(path: str | Path, result: dict) -> None:
+    """Writes a benchmark result as indented JSON, creating parent directories."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=2, default=float) + "\n")
+
+
 def render_table(head, body, left) -> str:
     """Aligned text table; ``left(i)`` says whether column ``i`` is left-aligned."""
     widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h)
@@ -859,9 +866,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
         "results": rows,
     }
     if args.json:
-        path = Path(args.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(result, indent=2, default=float) + "\n")
+        write_json(args.json, result)
     print(
         f"\ndevice: {dev.device_kind} ({dev.platform}); jax {result['versions']['jax']}, "
         f"brax {result['versions']['brax']}, mujoco {result['versions']['mujoco']}, "
