@@ -707,7 +707,8 @@ def _run_part(rows: list[dict], fn, env_name, what, num_envs, *a, **kw):
     return out
 
 
-def bench_env(name: str, num_envs: int | None, args) -> list[dict]:
+def bench_env(name: str, num_envs: int | None, args, save=None) -> list[dict]:
+    """Rows of one (env, num_envs) workload; ``save(rows)`` is called before the Brax part."""
     rows: list[dict] = []
     env, note = resolve_env(name)
     if env is None:
@@ -821,6 +822,8 @@ def bench_env(name: str, num_envs: int | None, args) -> list[dict]:
 
     # 5. BRAX (runs its own loop; after our jobs are freed)
     if "brax" in parts:
+        if save is not None:
+            save(rows)
         r = _run_part(rows, bench_brax, name, "brax ppo.train", n, env, name, shape,
                       args.repeats, ep_len)  # fmt: skip
         if r:
@@ -849,10 +852,31 @@ def main(argv: Sequence[str] | None = None) -> dict:
     dev = jax.devices()[0]
     rows: list[dict] = []
     t_all = time.perf_counter()
+
+    def save(new_rows: list[dict]) -> None:  # so a run cut short keeps what it measured
+        if args.json:
+            write_json(args.json, _result(argv, args, dev, rows + new_rows, t_all))
+            print(format_table(rows + new_rows), file=sys.stderr, flush=True)
+
     for name in args.env:
         for n in args.num_envs:
-            rows += bench_env(name, n, args)
-    result = {
+            rows += bench_env(name, n, args, save)
+            save([])
+    result = _result(argv, args, dev, rows, t_all)
+    if args.json:
+        write_json(args.json, result)
+    print(
+        f"\ndevice: {dev.device_kind} ({dev.platform}); jax {result['versions']['jax']}, "
+        f"brax {result['versions']['brax']}, mujoco {result['versions']['mujoco']}, "
+        f"mjx {result['versions']['mujoco-mjx']}; preset {args.preset}; "
+        f"total {result['total_s']:.0f}s"
+    )
+    print(format_table(rows))
+    return result
+
+
+def _result(argv, args, dev, rows, t_all) -> dict:
+    return {
         "command": shlex.join([sys.executable, str(Path(__file__))] + argv),
         "argv": argv,
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
@@ -865,16 +889,6 @@ def main(argv: Sequence[str] | None = None) -> dict:
         "total_s": time.perf_counter() - t_all,
         "results": rows,
     }
-    if args.json:
-        write_json(args.json, result)
-    print(
-        f"\ndevice: {dev.device_kind} ({dev.platform}); jax {result['versions']['jax']}, "
-        f"brax {result['versions']['brax']}, mujoco {result['versions']['mujoco']}, "
-        f"mjx {result['versions']['mujoco-mjx']}; preset {args.preset}; "
-        f"total {result['total_s']:.0f}s"
-    )
-    print(format_table(rows))
-    return result
 
 
 if __name__ == "__main__":

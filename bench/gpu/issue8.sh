@@ -1,0 +1,21 @@
+# Issue-8 throughput table on one GPU in two device calls, each well inside the 10-min limit:
+#   STAGE=1: ant at Brax's settings (raw / Brax ppo.train / ours / ours+LfD) + hopper paper 5 seeds vs 1
+#   STAGE=2: humanoid at Brax's settings (same parts) + inmoov/jaka raw and training at 1024/4096 envs
+# Each part has its own time limit; throughput.py rewrites its JSON after every finished workload.
+source bench/gpu/prelude.sh
+set -o pipefail
+part() {  # part NAME SECONDS throughput.py-args...
+  local name=$1 t=$2; shift 2
+  echo "=== $name (limit ${t}s): $*"
+  timeout $t python3 bench/throughput.py "$@" --json $OUT/$name.json 2>&1 | grep -v -i warp \
+    | tee $OUT/$name.log | grep -v -e '^\[bench\]' -e '^ *$'
+  echo "=== $name exit $?"
+}
+if [ "${STAGE:-1}" = 1 ]; then
+  part ant ${T_ANT:-330} --env ant --preset brax --repeats 3 --parts raw,brax,ours,lfd
+  part hopper_seeds ${T_HOP:-180} --env hopper --preset paper --repeats 3 --parts ours,seeds --seeds 5
+else
+  part humanoid ${T_HUM:-380} --env humanoid --preset brax --repeats 3 --parts raw,brax,ours,lfd
+  part robots ${T_ROB:-170} --env inmoov,jaka --num-envs 1024,4096 --preset massive --repeats 2 \
+    --parts raw,ours
+fi
