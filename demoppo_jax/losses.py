@@ -18,6 +18,12 @@ class PPOBatch:
     target: jax.Array  # [N] value targets
 
 
+def _lfd_from_logp(dp: DpBatch, logp: jax.Array) -> tuple[jax.Array, jax.Array]:
+    n = jnp.maximum(jnp.sum(dp.mask), 1.0)
+    term = -jnp.sum(dp.mask * dp.advantage * logp) / n
+    return term, jnp.sum(dp.mask * logp) / n
+
+
 def lfd_term(policy_params, normalizer, dp: DpBatch, networks) -> tuple[jax.Array, jax.Array]:
     """Eq. 5's demonstration term as a loss: -(1/|D_p|) sum_{D_p} A(s,a) log pi(a|s).
 
@@ -25,10 +31,7 @@ def lfd_term(policy_params, normalizer, dp: DpBatch, networks) -> tuple[jax.Arra
     Returns (term, mean log-prob over the selected frames).
     """
     mean, log_std = networks.dist_params(policy_params, normalizer, dp.obs)
-    logp = networks.raw_log_prob(dp.raw_action, mean, log_std)
-    n = jnp.maximum(jnp.sum(dp.mask), 1.0)
-    term = -jnp.sum(dp.mask * dp.advantage * logp) / n
-    return term, jnp.sum(dp.mask * logp) / n
+    return _lfd_from_logp(dp, networks.raw_log_prob(dp.raw_action, mean, log_std))
 
 
 def policy_loss(
@@ -43,8 +46,18 @@ def policy_loss(
     lfd_coef: float = 1.0,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Clipped-surrogate PPO loss on E, minus the entropy bonus, plus ``lfd_coef`` x eq. 5 term."""
-    mean, log_std = networks.dist_params(policy_params, normalizer, batch.obs)
-    logp = networks.raw_log_prob(batch.raw_action, mean, log_std)
+    n = batch.obs.shape[0]
+    if dp is None:
+        mean, log_std = networks.dist_params(policy_params, normalizer, batch.obs)
+        logp = networks.raw_log_prob(batch.raw_action, mean, log_std)
+    else:  # E and D_p frames through the policy in one pass: half the kernels per SGD step
+        obs = jnp.concatenate([batch.obs, dp.obs])
+        mean, log_std = networks.dist_params(policy_params, normalizer, obs)
+        logp_all = networks.raw_log_prob(
+            jnp.concatenate([batch.raw_action, dp.raw_action]), mean, log_std
+        )
+        logp, dp_logp_frames = logp_all[:n], logp_all[n:]
+        log_std = log_std[:n]
     log_ratio = logp - batch.log_prob
     ratio = jnp.exp(log_ratio)
     surr = jnp.minimum(
@@ -61,7 +74,7 @@ def policy_loss(
         "train/clip_frac": jnp.mean((jnp.abs(ratio - 1.0) > clip_eps).astype(jnp.float32)),
     }
     if dp is not None:
-        term, dp_logp = lfd_term(policy_params, normalizer, dp, networks)
+        term, dp_logp = _lfd_from_logp(dp, dp_logp_frames)
         loss = loss + lfd_coef * term
         metrics["lfd/loss"] = term
         metrics["lfd/dp_logprob"] = dp_logp

@@ -153,6 +153,29 @@ def test_lfd_term_zero_mask_is_exactly_zero_and_loss_is_ppo():
     jax.tree.map(lambda a, b: np.testing.assert_array_equal(a, b), g_dp, g_ppo)
 
 
+def test_policy_loss_with_dp_is_ppo_plus_lfd_term():
+    # E and D_p share one forward pass in policy_loss; it must equal the two computed apart.
+    net, pp, norm, dp, batch = _tiny_net_and_data([1.0, 0.0, 1.0, 1.0, 0.0, 1.0])
+    coef = 0.7
+    ploss = functools.partial(
+        losses.policy_loss, networks=net, clip_eps=0.2, entropy_coef=0.01, lfd_coef=coef
+    )
+
+    def apart(p):
+        ppo, _ = ploss(p, norm, batch, None)
+        return ppo + coef * losses.lfd_term(p, norm, dp, net)[0]
+
+    (joint, m), g_joint = jax.jit(
+        jax.value_and_grad(lambda p: ploss(p, norm, batch, dp), has_aux=True)
+    )(pp)
+    sep, g_sep = jax.jit(jax.value_and_grad(apart))(pp)
+    np.testing.assert_allclose(joint, sep, rtol=1e-6)
+    np.testing.assert_allclose(m["lfd/loss"], losses.lfd_term(pp, norm, dp, net)[0], rtol=1e-6)
+    jax.tree.map(
+        lambda a, b: np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-7), g_joint, g_sep
+    )
+
+
 def test_lfd_term_gradient_is_eq5():
     mask = [1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0]
     net, pp, norm, dp, _ = _tiny_net_and_data(mask)
