@@ -14,6 +14,9 @@ Parts (``--parts``, all by default):
                epoch time LfD on vs off, plus standalone jitted ``kmeans.kmeans`` (obs and
                actions, on the trainer's K-means sample size) and ``lfd.build_dp_batch``.
 * ``seeds``    our trainer with ``seeds=N`` vmapped vs 1 seed (target: N=5 costs <= 2x).
+* ``stages``   (opt-in, not in the default) one epoch of our trainer (and of the LfD one when
+               ``lfd`` is asked too) timed whole and stage by stage: rollout, normaliser+GAE,
+               K-means+D_p, SGD — each a separately compiled program — to find the slow stage.
 
 Presets share one *shape* so Brax and our trainer do the same work per epoch: Brax collects
 ``batch_size * num_minibatches * unroll_length`` env steps per training step and makes
@@ -55,7 +58,8 @@ import numpy as np
 
 from demoppo_jax.brax_compat import brax_jax_compat
 
-ALL_PARTS = ("raw", "wrapped", "brax", "ours", "lfd", "seeds")
+DEFAULT_PARTS = ("raw", "wrapped", "brax", "ours", "lfd", "seeds")
+ALL_PARTS = DEFAULT_PARTS + ("stages",)
 
 
 # ------------------------------------------------------------------------------------------
@@ -495,6 +499,23 @@ def load_demos(path: str | None, name: str, obs_size: int, action_size: int, num
     return synthetic_demos(obs_size, action_size, num_frames), f"synthetic demos ({num_frames})"
 
 
+def _time_calls(fn, args: tuple, calls: int) -> tuple[Any, float, float]:
+    """AOT-compiles ``fn(*args)``, one warm-up call, then ``calls`` timed calls (inputs kept).
+
+    Returns (output, median seconds, compile seconds).
+    """
+    compiled, lower_s, compile_s = _time_aot(fn, *args)
+    out = compiled(*args)
+    _block(out)
+    times = []
+    for _ in range(calls):
+        t0 = time.perf_counter()
+        out = compiled(*args)
+        _block(out)
+        times.append(time.perf_counter() - t0)
+    return out, _median(times), lower_s + compile_s
+
+
 def bench_kmeans(trainer, state, repeats: int, name: str, num_envs: int):
     """Standalone jitted K-means (obs, actions) and build_dp_batch on the trainer's sizes."""
     from demoppo_jax import kmeans as km
@@ -511,16 +532,7 @@ def bench_kmeans(trainer, state, repeats: int, name: str, num_envs: int):
     rows = []
 
     def time_fn(fn, *args):
-        compiled, lower_s, compile_s = _time_aot(fn, *args)
-        out = compiled(*args)
-        _block(out)
-        times = []
-        for _ in range(max(repeats, 10)):
-            t0 = time.perf_counter()
-            out = compiled(*args)
-            _block(out)
-            times.append(time.perf_counter() - t0)
-        return out, _median(times), lower_s + compile_s
+        return _time_calls(fn, args, max(repeats, 10))
 
     km_rows = {}
     for what, x, k in (("obs", x_obs, cfg.num_clusters), ("act", x_act, k_a)):
@@ -589,6 +601,43 @@ def bench_kmeans(trainer, state, repeats: int, name: str, num_envs: int):
 # driver
 
 
+def bench_stages(trainer, state, repeats: int, name: str, num_envs: int, label: str):
+    """One epoch of run 0 as a whole and as its stages, each a separately compiled program.
+
+    Stages: rollout (``Trainer.collect``), normaliser + pi_old/V + GAE (``prepare``), K-means and
+    D_p (``demo_batch``, LfD only), SGD (``_sgd``). The stages' sum differs from the whole epoch
+    by what XLA fuses or schedules across stage boundaries (and the stages' own launches).
+    """
+    ts = jax.tree.map(lambda x: x[0], state)
+    d = trainer.demos
+    keys = jax.random.split(jax.random.PRNGKey(7), 3)
+    calls = max(repeats, 5)
+    _, epoch_s, epoch_c = _time_calls(jax.jit(trainer.epoch), (ts, d), calls)
+    (_, traj), collect_s, collect_c = _time_calls(jax.jit(trainer.collect), (ts, keys[0]), calls)
+    (norm, batch, aux), prep_s, prep_c = _time_calls(jax.jit(trainer.prepare), (ts, traj), calls)
+    timed = [("rollout (collect)", collect_s, collect_c),
+             ("normaliser+GAE (prepare)", prep_s, prep_c)]  # fmt: skip
+    dp = None
+    if d is not None:
+        (dp, _), dp_s, dp_c = _time_calls(
+            jax.jit(trainer.demo_batch), (ts, norm, batch, traj, aux, d, keys[1]), calls
+        )
+        timed.append(("K-means+D_p (demo_batch)", dp_s, dp_c))
+    _, sgd_s, sgd_c = _time_calls(jax.jit(trainer._sgd), (ts, norm, batch, dp, keys[2]), calls)
+    timed.append(("SGD (_sgd)", sgd_s, sgd_c))
+    total = sum(t for _, t, _ in timed)
+    rows = [{"env": name, "what": f"stages[{label}]: whole epoch", "part": "stages",
+             "num_envs": num_envs, "steps_per_s": None, "compile_s": epoch_c, "stage_s": epoch_s,
+             "stages_sum_s": total,
+             "notes": f"{epoch_s * 1e3:.1f} ms (stages sum {total * 1e3:.1f} ms)"}]  # fmt: skip
+    for what, t, c in timed:
+        rows.append({"env": name, "what": f"stages[{label}]: {what}", "part": "stages",
+                     "num_envs": num_envs, "steps_per_s": None, "compile_s": c, "stage_s": t,
+                     "fraction_of_epoch": t / epoch_s,
+                     "notes": f"{t * 1e3:.1f} ms, {t / epoch_s:.0%} of the epoch"})  # fmt: skip
+    return rows
+
+
 def _split_list(values: Sequence[str] | None, cast=str) -> list:
     out = []
     for v in values or ():
@@ -605,7 +654,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--num-envs", action="append", help="override num_envs (comma list: sweep)")
     p.add_argument("--episode-length", type=int, default=None, help="default: the env's")
     p.add_argument("--repeats", type=int, default=5, help="timed calls after warm-up (median)")
-    p.add_argument("--parts", default=",".join(ALL_PARTS), help=f"subset of {','.join(ALL_PARTS)}")
+    p.add_argument(
+        "--parts", default=",".join(DEFAULT_PARTS), help=f"subset of {','.join(ALL_PARTS)}"
+    )
     p.add_argument("--skip-brax", action="store_true", help="drop the Brax PPO part")
     p.add_argument("--seeds", type=int, default=5, help="vmapped seeds for part (e); <2 = off")
     p.add_argument("--lfd-ratio", type=float, default=0.2, help="lfd.ratio for part (d); 0 = off")
@@ -740,12 +791,12 @@ def bench_env(name: str, num_envs: int | None, args, save=None) -> list[dict]:
             jobs[mode] = job
     want_lfd = "lfd" in parts and args.lfd_ratio > 0
     want_seeds = "seeds" in parts and args.seeds > 1
-    lfd_trainer, dnote = None, ""
-    if "ours" in parts or want_lfd or want_seeds:
+    lfd_trainer, ours_trainer, dnote = None, None, ""
+    if "ours" in parts or want_lfd or want_seeds or "stages" in parts:
         cfg = make_config(name, shape, ep_len)
         out = _run_part(rows, prepare_ours, name, "ours train chunk", n, cfg)
         if out:
-            jobs["ours"] = out[0]
+            jobs["ours"], ours_trainer = out
     if want_lfd:
         demos, dnote = load_demos(args.demos, name, env.observation_size, env.action_size,
                                   args.demo_frames)  # fmt: skip
@@ -818,7 +869,14 @@ def bench_env(name: str, num_envs: int | None, args, save=None) -> list[dict]:
             kr["fraction_of_lfd_epoch"] = t / res["lfd"]["epoch_s"]
             kr["notes"] += f"; {kr['fraction_of_lfd_epoch']:.0%} of an LfD epoch"
             rows.append(kr)
-    del jobs, lfd_trainer
+
+    # 4b. STAGES OF ONE EPOCH, EACH COMPILED ALONE
+    if "stages" in parts:
+        for label, trainer, key in (("off", ours_trainer, "ours"), ("lfd", lfd_trainer, "lfd")):
+            if trainer is not None and key in jobs:
+                rows += _run_part(rows, bench_stages, name, f"stages {label}", n, trainer,
+                                  jobs[key].carry, args.repeats, name, n, label) or []  # fmt: skip
+    del jobs, lfd_trainer, ours_trainer
 
     # 5. BRAX (runs its own loop; after our jobs are freed)
     if "brax" in parts:
@@ -836,7 +894,7 @@ def bench_env(name: str, num_envs: int | None, args, save=None) -> list[dict]:
         for r in rows:
             if r.get("part") in ("brax", "ours", "lfd", "seeds") and r.get("steps_per_s"):
                 r["fraction_of_raw"] = r["steps_per_s"] / raw["steps_per_s"]
-    order = {"raw": 0, "wrapped": 1, "brax": 2, "ours": 3, "lfd": 4, "seeds": 5}
+    order = {"raw": 0, "wrapped": 1, "brax": 2, "ours": 3, "lfd": 4, "seeds": 5, "stages": 6}
     rows.sort(key=lambda r: order.get(r.get("part", ""), 9))  # stable: errors last
     for r in rows:
         r.setdefault("preset", args.preset)

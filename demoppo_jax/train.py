@@ -42,6 +42,11 @@ class TrainingState:
     lfd_ratio: jax.Array  # [] this run's base demonstration ratio (vmappable sweep axis)
 
 
+def _flat(x: jax.Array) -> jax.Array:
+    """[T, B, ...] -> [T*B, ...]."""
+    return x.reshape((-1,) + x.shape[2:])
+
+
 def _finite(tree) -> jax.Array:
     leaves = [
         jnp.all(jnp.isfinite(x))
@@ -93,54 +98,11 @@ class Trainer:
 
     def epoch(self, ts: TrainingState, demos: lfd.DemoFrames | None = None):
         """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars)."""
-        cfg, net = self.config.ppo, self.networks
         key, k_roll, k_lfd, k_sgd = jax.random.split(ts.key, 4)
-
-        # COLLECT TRAJECTORIES
-        env_state, traj = acting.unroll(
-            self.env, net, ts.policy_params, ts.normalizer, ts.env_state, k_roll, cfg.unroll_length
-        )
-        env_state = self._constrain_envs(env_state)
-
-        # UPDATE THE NORMALISER, RE-EVALUATE pi_old AND V UNDER IT
-        normalizer = ts.normalizer
-        if cfg.normalize_observations:
-            normalizer = running_statistics.update(normalizer, traj.obs)
-        mean, log_std = net.dist_params(ts.policy_params, normalizer, traj.obs)
-        logp_old = net.raw_log_prob(traj.raw_action, mean, log_std)
-        values = net.value_apply(ts.value_params, normalizer, traj.obs)
-        next_values = net.value_apply(ts.value_params, normalizer, traj.next_obs)
-
-        # GAE
-        rewards = traj.reward * cfg.reward_scaling
-        adv, target = compute_gae(
-            rewards, values, next_values, traj.termination, traj.done, cfg.gamma, cfg.gae_lambda
-        )
-        if cfg.normalize_advantages:
-            adv_n = (adv - jnp.mean(adv)) / (jnp.std(adv) + 1e-8)
-        else:
-            adv_n = adv
-        flat = lambda x: x.reshape((-1,) + x.shape[2:])  # noqa: E731  [T, B, ...] -> [T*B, ...]
-        batch = losses.PPOBatch(
-            obs=flat(traj.obs),
-            raw_action=flat(traj.raw_action),
-            log_prob=flat(logp_old),
-            advantage=flat(adv_n),
-            target=flat(target),
-        )
-
-        # DEMONSTRATION GUIDANCE: K-MEANS OVER E, D_p SELECTION
-        metrics: dict[str, jax.Array] = {}
-        dp = None
-        if demos is not None:
-            ratio = lfd.scheduled_ratio(self.config.lfd, ts.lfd_ratio, ts.epoch)
-            td = rewards + cfg.gamma * (1.0 - traj.termination) * next_values - values
-            dp, lfd_metrics = lfd.build_dp_batch(
-                k_lfd, self.config.lfd, net, ts.value_params, normalizer, batch.obs,
-                flat(traj.action), demos, self.dp_capacity, ratio, jnp.mean(td), jnp.std(td) + 1e-8,
-                cfg.gamma, cfg.reward_scaling,
-            )  # fmt: skip
-            metrics.update(lfd_metrics)
+        env_state, traj = self.collect(ts, k_roll)
+        normalizer, batch, aux = self.prepare(ts, traj)
+        dp, metrics = self.demo_batch(ts, normalizer, batch, traj, aux, demos, k_lfd)
+        log_std, values = aux["log_std"], aux["values"]
 
         # SGD: update_epochs passes x num_minibatches steps, policy steps masked after KL stop
         (pp, vp, popt, vopt, stopped), sgd_metrics = self._sgd(ts, normalizer, batch, dp, k_sgd)
@@ -181,6 +143,55 @@ class Trainer:
             epoch=ts.epoch + 1,
         )
         return new, metrics
+
+    # --- the stages of an epoch (separate methods so bench/throughput.py can time each) ----
+    def collect(self, ts: TrainingState, key: jax.Array):
+        """Rollout of ``unroll_length`` steps of every env: (env state, trajectory [T, B])."""
+        env_state, traj = acting.unroll(
+            self.env, self.networks, ts.policy_params, ts.normalizer, ts.env_state, key,
+            self.config.ppo.unroll_length,
+        )  # fmt: skip
+        return self._constrain_envs(env_state), traj
+
+    def prepare(self, ts: TrainingState, traj):
+        """Normaliser update, pi_old and V under it, GAE: (normaliser, PPOBatch, aux arrays)."""
+        cfg, net = self.config.ppo, self.networks
+        normalizer = ts.normalizer
+        if cfg.normalize_observations:
+            normalizer = running_statistics.update(normalizer, traj.obs)
+        mean, log_std = net.dist_params(ts.policy_params, normalizer, traj.obs)
+        logp_old = net.raw_log_prob(traj.raw_action, mean, log_std)
+        values = net.value_apply(ts.value_params, normalizer, traj.obs)
+        next_values = net.value_apply(ts.value_params, normalizer, traj.next_obs)
+        rewards = traj.reward * cfg.reward_scaling
+        adv, target = compute_gae(
+            rewards, values, next_values, traj.termination, traj.done, cfg.gamma, cfg.gae_lambda
+        )
+        if cfg.normalize_advantages:
+            adv = (adv - jnp.mean(adv)) / (jnp.std(adv) + 1e-8)
+        batch = losses.PPOBatch(
+            obs=_flat(traj.obs),
+            raw_action=_flat(traj.raw_action),
+            log_prob=_flat(logp_old),
+            advantage=_flat(adv),
+            target=_flat(target),
+        )
+        aux = {"values": values, "next_values": next_values, "rewards": rewards, "log_std": log_std}
+        return normalizer, batch, aux
+
+    def demo_batch(self, ts: TrainingState, normalizer, batch, traj, aux, demos, key):
+        """K-means over E and D_p selection: (DpBatch or None, LfD metrics)."""
+        if demos is None:
+            return None, {}
+        cfg = self.config.ppo
+        ratio = lfd.scheduled_ratio(self.config.lfd, ts.lfd_ratio, ts.epoch)
+        td = aux["rewards"] + cfg.gamma * (1.0 - traj.termination) * aux["next_values"]
+        td = td - aux["values"]
+        return lfd.build_dp_batch(
+            key, self.config.lfd, self.networks, ts.value_params, normalizer, batch.obs,
+            _flat(traj.action), demos, self.dp_capacity, ratio, jnp.mean(td), jnp.std(td) + 1e-8,
+            cfg.gamma, cfg.reward_scaling,
+        )  # fmt: skip
 
     def _sgd(self, ts: TrainingState, normalizer, batch: losses.PPOBatch, dp, key):
         cfg, net = self.config.ppo, self.networks

@@ -70,6 +70,30 @@ def test_tiny_probe_reach(tmp_path, capsys):
     assert len(table) == len(rows) + 2  # header, rule, one line per row: printed last
 
 
+@pytest.mark.timeout(120)
+def test_stages_cover_the_epoch():
+    bench = _load_bench()
+    argv = ["--env", "probe_reach", "--preset", "tiny", "--repeats", "2", "--parts",
+            "lfd,stages", "--lfd-ratio", "0.2"]  # fmt: skip
+    rows = bench.main(argv)["results"]
+    assert not [r for r in rows if "error" in r]
+    stages = [r for r in rows if r["part"] == "stages"]
+    whats = {r["what"] for r in stages}
+    for label in ("off", "lfd"):
+        assert f"stages[{label}]: whole epoch" in whats
+        assert f"stages[{label}]: SGD (_sgd)" in whats
+    assert "stages[lfd]: K-means+D_p (demo_batch)" in whats
+    assert "stages[off]: K-means+D_p (demo_batch)" not in whats
+    for label in ("off", "lfd"):
+        mine = [r for r in stages if r["what"].startswith(f"stages[{label}]")]
+        whole = next(r for r in mine if r["what"].endswith("whole epoch"))
+        parts = [r for r in mine if r is not whole]
+        assert all(r["stage_s"] > 0 for r in mine)
+        assert whole["stages_sum_s"] == pytest.approx(sum(r["stage_s"] for r in parts))
+        for r in parts:
+            assert r["fraction_of_epoch"] == pytest.approx(r["stage_s"] / whole["stage_s"])
+
+
 def test_unknown_env_is_skipped_with_a_note(capsys):
     bench = _load_bench()
     result = bench.main(["--env", "no_such_robot", "--preset", "tiny", "--skip-brax"])
