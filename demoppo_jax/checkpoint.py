@@ -4,6 +4,10 @@ Layout: ``<run_dir>/checkpoints/<epoch>/{state,config,progress}``. Writes are at
 writes a temporary directory and renames it; leftover temporary directories are ignored and
 deleted by the next ``Checkpointer``). ``restore`` falls back to an older checkpoint when the newest
 is unreadable or incomplete; ``load_policy`` gives a deterministic policy function.
+
+``export_policy`` writes a *policy file pair* (``policy.msgpack`` + ``policy.json``: the policy
+parameters, the observation normaliser and the config, a few hundred KB however many envs
+trained it); ``load_policy`` accepts either a run directory or such an exported directory.
 """
 
 from __future__ import annotations
@@ -186,26 +190,96 @@ def restore(run_dir: str | Path, abstract_state, step: int | None = None,
     raise CheckpointError(f"no readable checkpoint in {run_dir / CHECKPOINT_DIR}: {errors}")
 
 
-def load_policy(run_dir: str | Path, run: int = 0, step: int | None = None):
-    """Loads a trained policy: returns (policy_fn(obs) -> action, trainer, state).
+POLICY_FILE, POLICY_META = "policy.msgpack", "policy.json"
+POLICY_FORMAT = "demoppo-policy"
 
-    ``policy_fn`` is jitted and deterministic (the Gaussian mean, transformed to [-1, 1]).
-    """
+
+def is_exported_policy(path: str | Path) -> bool:
+    return (Path(path) / POLICY_META).is_file()
+
+
+def export_policy(run_dir: str | Path, out_dir: str | Path, run: int = 0,
+                  step: int | None = None) -> Path:  # fmt: skip
+    """Writes run ``run``'s policy + normaliser + config to ``out_dir`` (see module doc)."""
+    from flax import serialization
+
+    trainer, pp, norm, info = load_policy_params(run_dir, run, step)
+    meta = {
+        "format": POLICY_FORMAT,
+        "format_version": 1,
+        "config": trainer.config.to_dict(),
+        "run": run,
+        "epoch": info["epoch"],
+        "train_steps": info["train_steps"],
+        "source": str(Path(run_dir).absolute()),
+    }
+    payload = serialization.to_bytes(jax.device_get({"policy_params": pp, "normalizer": norm}))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, data in ((POLICY_FILE, payload), (POLICY_META, json.dumps(meta, indent=2).encode())):
+        tmp = out / (name + ".tmp")
+        tmp.write_bytes(data)
+        tmp.replace(out / name)  # atomic: a reader never sees half a file
+    return out
+
+
+def read_exported_policy(path: str | Path) -> tuple[dict[str, Any], TrainConfig]:
+    """(metadata, config) of an exported policy directory; CheckpointError when unusable."""
+    f = Path(path) / POLICY_META
+    try:
+        meta = json.loads(f.read_text())
+        if meta.get("format") != POLICY_FORMAT:
+            raise ValueError(f"format {meta.get('format')!r}, expected {POLICY_FORMAT!r}")
+        return meta, TrainConfig.from_dict(meta["config"])
+    except (OSError, ValueError, TypeError, KeyError, AttributeError) as e:
+        raise CheckpointError(f"{f} is not a readable exported policy: {e}") from None
+
+
+def load_policy_params(path: str | Path, run: int = 0, step: int | None = None):
+    """(trainer, policy_params, normaliser, info) of one run, from a run directory or an
+    exported policy directory. ``info``: ``epoch``, ``train_steps``, and for a run directory
+    the whole restored batched ``state``."""
+    from flax import serialization
+
     from demoppo_jax.train import make_train  # local: avoid an import cycle
 
-    config = read_config(run_dir, step)
+    path = Path(path)
+    if is_exported_policy(path):
+        meta, config = read_exported_policy(path)
+        trainer = make_train(_without_lfd(config))
+        abstract = jax.eval_shape(trainer.init, jax.random.PRNGKey(0))
+        target = {"policy_params": abstract.policy_params, "normalizer": abstract.normalizer}
+        try:
+            payload = serialization.from_bytes(target, (path / POLICY_FILE).read_bytes())
+            same = jax.tree.map(lambda a, b: a.shape == b.shape, target, payload)
+            if not all(jax.tree.leaves(same)):
+                raise ValueError("parameter shapes do not match the config's networks")
+        except (OSError, ValueError, TypeError, KeyError) as e:
+            raise CheckpointError(f"{path / POLICY_FILE} is unreadable: {e}") from None
+        info = {"epoch": int(meta["epoch"]), "train_steps": int(meta["train_steps"])}
+        return trainer, payload["policy_params"], payload["normalizer"], info
+    config = read_config(path, step)
     if not (isinstance(run, int) and 0 <= run < config.num_runs):
-        raise CheckpointError(
-            f"run={run!r} is out of range: {run_dir} holds {config.num_runs} run(s)"
-        )
-    config = _without_lfd(config)
-    trainer = make_train(config)
+        raise CheckpointError(f"run={run!r} is out of range: {path} holds {config.num_runs} run(s)")
+    trainer = make_train(_without_lfd(config))
     abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
-    state, _, _ = restore(run_dir, abstract, step)
+    state, _, _ = restore(path, abstract, step)
+    epoch = int(state.epoch[run])
+    info = {"epoch": epoch, "train_steps": epoch * config.steps_per_epoch, "state": state}
     pp = jax.tree.map(lambda x: x[run], state.policy_params)
     norm = jax.tree.map(lambda x: x[run], state.normalizer)
+    return trainer, pp, norm, info
+
+
+def load_policy(path: str | Path, run: int = 0, step: int | None = None):
+    """Loads a trained policy: returns (policy_fn(obs) -> action, trainer, info).
+
+    ``policy_fn`` is jitted and deterministic (the Gaussian mean, transformed to [-1, 1]);
+    ``path`` is a run directory or an exported policy; ``info`` as in ``load_policy_params``.
+    """
+    trainer, pp, norm, info = load_policy_params(path, run, step)
     fn = jax.jit(lambda obs: trainer.networks.deterministic(pp, norm, obs))
-    return fn, trainer, state
+    return fn, trainer, info
 
 
 def _without_lfd(config: TrainConfig) -> TrainConfig:

@@ -70,16 +70,18 @@ def evaluate(cfg) -> dict:
 
     set_precision("highest")
     run_dir = Path(cfg.checkpoint)
-    if not (run_dir / ckpt.CHECKPOINT_DIR).is_dir():
-        raise UserError(f"checkpoint={run_dir}: no {ckpt.CHECKPOINT_DIR}/ directory there")
+    if not ((run_dir / ckpt.CHECKPOINT_DIR).is_dir() or ckpt.is_exported_policy(run_dir)):
+        raise UserError(
+            f"checkpoint={run_dir}: neither a run directory (no {ckpt.CHECKPOINT_DIR}/ there) "
+            f"nor an exported policy (no {ckpt.POLICY_META})"
+        )
     if cfg.episodes < 1:
         raise UserError(f"episodes must be >= 1, got {cfg.episodes}")
     try:
-        policy, trainer, state = ckpt.load_policy(run_dir, run=cfg.run)
+        trainer, pp, norm, _ = ckpt.load_policy_params(run_dir, run=cfg.run)
     except ckpt.CheckpointError as e:
         raise UserError(str(e)) from None
-    pp = jax.tree.map(lambda x: x[cfg.run], state.policy_params)
-    norm = jax.tree.map(lambda x: x[cfg.run], state.normalizer)
+    policy = jax.jit(lambda obs: trainer.networks.deterministic(pp, norm, obs))
     env = trainer.env
     fn = jax.jit(
         lambda k: eval_fn(env, trainer.networks, pp, norm, k, cfg.episodes, env.episode_length)

@@ -3,10 +3,12 @@
     python -m experiments.make_demos env=hopper                 # PPO expert (massive preset)
     python -m experiments.make_demos env=hopper expert.algo=sac # Brax SAC expert
     python -m experiments.make_demos env=hopper expert.checkpoint=runs/hopper/x  # record only
+    python -m experiments.make_demos env=ant expert.checkpoint=demos/ant/expert_ppo/policy
 
 The dataset goes to ``demos/<env>/expert.npz`` (``out=`` to change); the expert is kept in
-``demos/<env>/expert_<algo>/`` so the demos can be regenerated. The learning curve is saved
-as ``learning_curve.png`` there.
+``demos/<env>/expert_<algo>/`` so the demos can be regenerated (a PPO expert's policy alone is
+also exported to ``expert_ppo/policy/``, a few hundred KB: ``expert.checkpoint=`` takes either).
+The learning curve is saved as ``learning_curve.png`` there.
 """
 
 from __future__ import annotations
@@ -46,15 +48,18 @@ def _train_ppo_expert(cfg: DictConfig, expert_dir: Path) -> Path:
     summary = train(run_cfg, overrides=overrides)
     if summary["exit_code"]:
         raise UserError(f"expert training failed ({summary['status']}); see {expert_dir}")
+    from demoppo_jax import checkpoint as ckpt
+
+    # A small copy of the policy alone: demos can be re-recorded from it (expert.checkpoint=).
+    print(f"policy exported to {ckpt.export_policy(expert_dir, expert_dir / 'policy')}")
     return expert_dir
 
 
 def _ppo_policy(run_dir: Path):
     from demoppo_jax import checkpoint as ckpt
 
-    fn, trainer, state = ckpt.load_policy(run_dir)
-    steps = int(state.epoch[0]) * trainer.config.steps_per_epoch
-    return (lambda obs, key: fn(obs)), steps
+    fn, _, info = ckpt.load_policy(run_dir)
+    return (lambda obs, key: fn(obs)), info["train_steps"]
 
 
 def _train_sac_expert(cfg: DictConfig, env, expert_dir: Path) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from demoppo_jax import checkpoint as ckpt
 from demoppo_jax import demos
 from experiments import make_demos
 
@@ -50,6 +51,15 @@ def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
     )
     ds2 = demos.load(out2, env="probe_reach")
     np.testing.assert_array_equal(np.asarray(ds.action), np.asarray(ds2.action))
+    if algo == "ppo":  # ... and from the exported policy alone: identical frames again
+        policy_dir = tmp_path / "expert" / "policy"
+        assert ckpt.is_exported_policy(policy_dir)
+        out3 = tmp_path / "from_policy.npz"
+        make_demos.main(["env=probe_reach", f"expert.checkpoint={policy_dir}", "episodes=3",
+                         f"out={out3}"])  # fmt: skip
+        ds3 = demos.load(out3, env="probe_reach")
+        np.testing.assert_array_equal(np.asarray(ds.action), np.asarray(ds3.action))
+        assert ds3.meta["expert"]["train_steps"] == ds.meta["expert"]["train_steps"]
     assert "demos:" in capsys.readouterr().out
 
 

@@ -910,3 +910,41 @@ def test_bad_cli_inputs(base_run, tmp_path, compiles, extra, match):
         _train(overrides)
     assert compiles == []
     assert _snapshot(tmp_path) == before
+
+
+# ----- exported policies -------------------------------------------------------------------------
+def test_exported_policy_matches_run_and_bad_files_are_named(base_run, tmp_path):
+    exp = ckpt.export_policy(base_run, tmp_path / "policy")
+    fn_run, _, info_run = ckpt.load_policy(base_run)
+    fn_exp, trainer, info_exp = ckpt.load_policy(exp)
+    assert info_exp["train_steps"] == info_run["train_steps"] > 0
+    obs = jax.random.normal(jax.random.PRNGKey(0), (5, trainer.env.observation_size))
+    np.testing.assert_array_equal(np.asarray(fn_run(obs)), np.asarray(fn_exp(obs)))
+    # Far smaller than the run (no env state, optimizer states or other checkpoints).
+    assert (exp / ckpt.POLICY_FILE).stat().st_size < 100_000
+
+    def bad(name, edit, match):
+        d = tmp_path / name
+        shutil.copytree(exp, d)
+        edit(d)
+        before = _snapshot(d)
+        with pytest.raises(ckpt.CheckpointError, match=match):
+            ckpt.load_policy(d)
+        assert _snapshot(d) == before  # loading never writes
+
+    meta = json.loads((exp / ckpt.POLICY_META).read_text())
+    wider = json.loads(json.dumps(meta))
+    wider["config"]["ppo"]["policy_hidden"] = [7]
+    raw = (exp / ckpt.POLICY_FILE).read_bytes()
+
+    def write(name, data):
+        return lambda d: (d / name).write_bytes(data if isinstance(data, bytes) else data.encode())
+
+    bad("garbled_json", write(ckpt.POLICY_META, "{not json"),
+        r"garbled_json/policy.json is not a readable exported policy")  # fmt: skip
+    bad("wrong_format", write(ckpt.POLICY_META, json.dumps({**meta, "format": "other"})),
+        r"format 'other', expected 'demoppo-policy'")  # fmt: skip
+    bad("truncated", write(ckpt.POLICY_FILE, raw[:50]), r"truncated/policy.msgpack is unreadable")
+    bad(
+        "shapes", write(ckpt.POLICY_META, json.dumps(wider)), r"shapes/policy.msgpack is unreadable"
+    )
