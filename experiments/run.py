@@ -26,7 +26,7 @@ from experiments.common import UserError, fail, load_demo_frames, set_precision
 schema.register()
 
 # Keys a resumed run may change: they do not alter the training computation.
-RESUME_MUTABLE = ("total_steps", "logging.", "resume", "overwrite", "num_eval_envs")
+RESUME_MUTABLE = ("total_steps", "logging.", "resume", "overwrite", "num_eval_envs", "time_limit_s")
 RUN_MARKERS = ("config.yaml", "metrics.csv", "checkpoints")
 MIN_FREE_BYTES = 200 * 2**20
 
@@ -69,7 +69,7 @@ def resolve_resume(cfg: DictConfig, overrides: list[str]) -> DictConfig:
             f"resume={run_dir}: the run was trained with a different config; mismatching keys: "
             + "; ".join(bad)
         )
-    for k in ("total_steps", "num_eval_envs"):
+    for k in ("total_steps", "num_eval_envs", "time_limit_s"):
         if k in touched:
             saved[k] = cfg[k]
     for k in b:
@@ -135,6 +135,9 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     if cfg.resume:
         cfg = resolve_resume(cfg, overrides)
     set_precision(cfg.matmul_precision)
+    limit = cfg.get("time_limit_s")
+    if limit is not None and not limit > 0:
+        raise UserError(f"time_limit_s must be > 0 seconds (or null for none), got {limit!r}")
     import envs
     from demoppo_jax import checkpoint as ckpt
     from demoppo_jax.config import ConfigError
@@ -233,7 +236,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
             dynamic_ncols=True,
             file=sys.stdout,
         )
-    stop = {"signal": None}
+    stop = {"signal": None, "time_limit": False}
 
     def on_signal(signum, _frame):
         stop["signal"] = signum
@@ -257,10 +260,13 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     def on_chunk(res, st):
         logger.log_chunk(res)
         last_logged["res"] = res
+        if limit is not None and time.perf_counter() - t_start >= limit:
+            stop["time_limit"] = True
         if (
             (res.chunk + 1) % cfg.logging.checkpoint_every == 0
             or res.chunk == n_chunks - 1
             or stop["signal"]
+            or stop["time_limit"]
         ):
             save(res, st)
         if bar is not None:
@@ -284,7 +290,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
             start_chunk=start_chunk,
             num_chunks=n_chunks,
             on_chunk=on_chunk,
-            should_stop=lambda: bool(stop["signal"]),
+            should_stop=lambda: bool(stop["signal"] or stop["time_limit"]),
         )
         res = last_logged["res"]
         if stop["signal"] and res is not None and last_saved["chunk"] != res.chunk:
@@ -308,6 +314,8 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         logger.close()
     png = logger.plot() if cfg.logging.plot else None
     last = last_logged["res"]
+    status = "interrupted" if stop["signal"] else ("time_limit" if stop["time_limit"] else "done")
+    status = "nonfinite" if code == 3 else status
     summary = {
         "run_dir": str(run_dir.absolute()),
         "env": config.env,
@@ -315,7 +323,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         "env_steps_per_run": last.env_steps if last else None,
         "wall_s": time.perf_counter() - t_start,
         "interrupted": stop["signal"] is not None,
-        "status": "nonfinite" if code == 3 else ("interrupted" if stop["signal"] else "done"),
+        "status": status,
         "error": error,
         "last_checkpoint": last_saved["epoch"],
         "eval_return": {k: v.tolist() for k, v in last.eval_metrics.items()} if last else {},
@@ -324,6 +332,12 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     if stop["signal"] and code == 0:
         print(
             f"interrupted by signal {stop['signal']} after epoch {summary['epochs']} "
+            f"(checkpoint {last_saved['epoch']}); continue with: "
+            f"python -m experiments.run resume={run_dir}"
+        )
+    if summary["status"] == "time_limit":
+        print(
+            f"time limit of {limit:g} s reached after epoch {summary['epochs']} "
             f"(checkpoint {last_saved['epoch']}); continue with: "
             f"python -m experiments.run resume={run_dir}"
         )

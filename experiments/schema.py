@@ -94,6 +94,8 @@ class RunSchema:
     resume: str | None = None  # run dir to continue
     overwrite: bool = False  # allow starting a new run in a dir that holds another run
     matmul_precision: str = "highest"  # jax_default_matmul_precision (MJX needs fp32 matmuls)
+    # wall-clock budget (s): checkpoint and stop after the first chunk that passes it
+    time_limit_s: float | None = None
 
 
 def register() -> None:

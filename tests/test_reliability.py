@@ -351,6 +351,22 @@ def test_signal_after_the_checkpoint_decision_still_checkpoints(tmp_path, monkey
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
 
 
+def test_time_limit_stops_after_a_chunk_checkpointed_and_resumes(tmp_path, capsys):
+    d = tmp_path / "run"
+    ov = BASE + ["total_steps=256", f"logging.run_dir={d}", "time_limit_s=1e-6"]
+    s = _train(ov)  # any chunk takes longer than a microsecond: stop after the first
+    assert (s["exit_code"], s["status"], s["epochs"], s["last_checkpoint"]) == (
+        0, "time_limit", CHUNK, CHUNK)  # fmt: skip
+    assert ckpt.checkpoint_steps(d) == [CHUNK] and _epochs(d)[-1] == CHUNK
+    assert f"resume={d}" in capsys.readouterr().out
+    s = _train(BASE + [f"resume={d}", "time_limit_s=3600"])  # a new budget for the rest
+    assert (s["exit_code"], s["status"], s["epochs"]) == (0, "done", 256 // STEPS_PER_EPOCH)
+    for bad in ("0", "-5"):
+        with pytest.raises(UserError, match=f"time_limit_s must be > 0 seconds .*got {bad}"):
+            _train(BASE + [f"logging.run_dir={tmp_path / 'bad'}", f"time_limit_s={bad}"])
+    assert not (tmp_path / "bad").exists()
+
+
 def test_orbax_tmp_dirs_are_ignored_and_cleaned(base_run, tmp_path):
     d = _copy_run(base_run, tmp_path / "run")
     tmp = d / "checkpoints" / "10.orbax-checkpoint-tmp-1700000000123456"  # a killed save
