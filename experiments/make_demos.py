@@ -35,8 +35,13 @@ def _train_ppo_expert(cfg: DictConfig, expert_dir: Path) -> Path:
 
     extra = list(cfg.expert.ppo_overrides)
     preset = [] if any(o.startswith("preset=") for o in extra) else ["preset=massive"]
+    # The expert trains on exactly the env it is recorded on (episode length, env keys).
+    env_ov = [f"env.episode_length={cfg.env.episode_length}"] if cfg.env.episode_length else []
+    env_keys = OmegaConf.to_container(cfg.env.overrides, resolve=True)
+    env_ov += [f"++env.overrides.{k}={json.dumps(v)}" for k, v in env_keys.items()]
     overrides = [
         f"env={cfg.env.name}",
+        *env_ov,
         *preset,
         f"total_steps={cfg.expert.total_steps}",
         f"seed={cfg.seed}",

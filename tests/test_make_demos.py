@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -75,3 +77,14 @@ def test_bad_algo_and_missing_checkpoint(tmp_path):
             ]
         )
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_expert_trains_on_the_recorded_env_config(tmp_path):
+    out = tmp_path / "probe.npz"
+    tiny = 'expert.ppo_overrides=["preset=tiny","logging.progress=false","num_eval_envs=0"]'
+    expert = f"expert.dir={tmp_path / 'expert'}"
+    make_demos.main(["env=probe_reach", "env.episode_length=6", "episodes=2", f"out={out}",
+                     expert, "expert.total_steps=256", tiny])  # fmt: skip
+    trained = json.loads((tmp_path / "expert" / "train_config.json").read_text())
+    assert trained["episode_length"] == 6
+    assert demos.load(out, env="probe_reach").num_frames == 2 * 6
