@@ -1,6 +1,8 @@
 # Issue-8 throughput table on one GPU in two device calls, each well inside the 10-min limit:
 #   STAGE=1: ant at Brax's settings (raw / Brax ppo.train / ours / ours+LfD) + hopper paper 5 seeds vs 1
 #   STAGE=2: humanoid at Brax's settings (same parts) + inmoov/jaka raw and training at 1024/4096 envs
+#   STAGE=3: ant LfD on/off + per-stage epoch timing, then hopper paper 5 seeds vs 1 (long compiles)
+#   STAGE=4: humanoid LfD on/off + per-stage timing, then inmoov/jaka raw and training at 4096 envs
 # Each part has its own time limit; throughput.py rewrites its JSON after every finished workload.
 source bench/gpu/prelude.sh
 set -o pipefail
@@ -14,6 +16,13 @@ part() {  # part NAME SECONDS throughput.py-args...
 if [ "${STAGE:-1}" = 1 ]; then
   part ant ${T_ANT:-330} --env ant --preset brax --repeats 3 --parts raw,brax,ours,lfd
   part hopper_seeds ${T_HOP:-180} --env hopper --preset paper --repeats 3 --parts ours,seeds --seeds 5
+elif [ "$STAGE" = 3 ]; then
+  part ant_stages ${T_ANT:-230} --env ant --preset brax --repeats 3 --parts ours,lfd,stages
+  part hopper_seeds ${T_HOP:-320} --env hopper --preset paper --repeats 2 --parts ours,seeds --seeds 5
+elif [ "$STAGE" = 4 ]; then
+  part humanoid_stages ${T_HUM:-300} --env humanoid --preset brax --repeats 3 --parts ours,lfd,stages
+  part robots_4096 ${T_ROB:-250} --env inmoov,jaka --num-envs 4096 --preset massive --repeats 2 \
+    --parts raw,ours
 else
   part humanoid ${T_HUM:-380} --env humanoid --preset brax --repeats 3 --parts raw,brax,ours,lfd
   part robots ${T_ROB:-170} --env inmoov,jaka --num-envs 1024,4096 --preset massive --repeats 2 \
