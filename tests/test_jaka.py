@@ -7,6 +7,7 @@ B, never another batch size) are shared by every test.
 from __future__ import annotations
 
 import copy
+import inspect
 
 import jax
 import jax.numpy as jnp
@@ -134,6 +135,15 @@ def test_registry_and_config(env):
     assert jaka.default_config()["contact_weight"] == 10.0  # a fresh dict every call
     assert jaka.default_config()["button_x_range"] == [-0.2, 0.2]
     jaka.factory(**jaka.default_config())  # every key is a constructor argument
+    # ... and its value is that argument's default (the two must never drift apart)
+    params = inspect.signature(jaka.JakaPressButton.__init__).parameters
+    assert set(cfg) == set(params) - {"self", "xml_path"}
+    norm = lambda v: list(v) if isinstance(v, tuple | list) else v  # noqa: E731
+    fresh = jaka.default_config()
+    keys = set(fresh) - {"episode_length"}  # (the constructor's None = "the wrapper's job")
+    drift = {k: (fresh[k], params[k].default) for k in keys
+             if norm(fresh[k]) != norm(params[k].default)}  # fmt: skip
+    assert not drift, drift
     with pytest.raises(ValueError):
         registry.make("jaka", no_such_key=1)
 
