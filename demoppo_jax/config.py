@@ -52,6 +52,9 @@ def _check_types(obj, prefix: str = "") -> None:
         _check(test(v), f"{prefix}{f.name} must be {what}, got {v!r} ({type(v).__name__})")
 
 
+NETWORK_PRECISIONS = ("default", "high", "highest")
+
+
 @dataclasses.dataclass(frozen=True)
 class PPOConfig:
     """PPO hyperparameters. Defaults are the paper's Table 2 (SpinningUp-style PPO).
@@ -82,6 +85,9 @@ class PPOConfig:
     activation: str = "tanh"  # tanh | relu | swish | elu
     action_transform: str = "clip"  # clip: Gaussian clipped to [-1,1]; tanh: squashed Gaussian
     init_log_std: float = -0.5  # initial state-independent log std
+    # matmul precision of the policy/value MLPs only (the physics follows matmul_precision):
+    # default = the device's fastest fp32 path (TF32 on recent NVIDIA GPUs) | high | highest
+    network_precision: str = "default"
 
     @property
     def batch_size(self) -> int:
@@ -117,6 +123,11 @@ class PPOConfig:
         _check(
             self.action_transform in ("clip", "tanh"),
             f"ppo.action_transform must be 'clip' or 'tanh', got {self.action_transform!r}",
+        )
+        _check(
+            self.network_precision in NETWORK_PRECISIONS,
+            f"ppo.network_precision must be one of {', '.join(NETWORK_PRECISIONS)}; "
+            f"got {self.network_precision!r}",
         )
         for name in ("policy_hidden", "value_hidden"):
             v = getattr(self, name)

@@ -28,12 +28,15 @@ class MLP(nn.Module):
     out: int
     activation: Callable = nn.tanh
     out_scale: float = 1.0
+    precision: str = "default"  # explicit, so a global jax_default_matmul_precision leaves it
 
     @nn.compact
     def __call__(self, x):
+        p = jax.lax.Precision(self.precision)
+        ortho = nn.initializers.orthogonal
         for h in self.hidden:
-            x = self.activation(nn.Dense(h, kernel_init=nn.initializers.orthogonal(jnp.sqrt(2)))(x))
-        return nn.Dense(self.out, kernel_init=nn.initializers.orthogonal(self.out_scale))(x)
+            x = self.activation(nn.Dense(h, kernel_init=ortho(jnp.sqrt(2)), precision=p)(x))
+        return nn.Dense(self.out, kernel_init=ortho(self.out_scale), precision=p)(x)
 
 
 class GaussianPolicy(nn.Module):
@@ -41,10 +44,11 @@ class GaussianPolicy(nn.Module):
     hidden: Sequence[int]
     activation: Callable
     init_log_std: float
+    precision: str = "default"
 
     @nn.compact
     def __call__(self, obs):
-        mean = MLP(self.hidden, self.action_size, self.activation, out_scale=0.01)(obs)
+        mean = MLP(self.hidden, self.action_size, self.activation, 0.01, self.precision)(obs)
         log_std = self.param(
             "log_std", nn.initializers.constant(self.init_log_std), (self.action_size,)
         )
@@ -54,10 +58,11 @@ class GaussianPolicy(nn.Module):
 class ValueNet(nn.Module):
     hidden: Sequence[int]
     activation: Callable
+    precision: str = "default"
 
     @nn.compact
     def __call__(self, obs):
-        return MLP(self.hidden, 1, self.activation, out_scale=1.0)(obs)[..., 0]
+        return MLP(self.hidden, 1, self.activation, 1.0, self.precision)(obs)[..., 0]
 
 
 def gaussian_log_prob(x: jax.Array, mean: jax.Array, log_std: jax.Array) -> jax.Array:
@@ -132,8 +137,10 @@ def make_networks(obs_size: int, action_size: int, cfg) -> PPONetworks:
     """Builds the actor-critic for ``cfg`` (a ``PPOConfig``)."""
     act = _ACTIVATIONS[cfg.activation]
     return PPONetworks(
-        policy=GaussianPolicy(action_size, tuple(cfg.policy_hidden), act, cfg.init_log_std),
-        value=ValueNet(tuple(cfg.value_hidden), act),
+        policy=GaussianPolicy(
+            action_size, tuple(cfg.policy_hidden), act, cfg.init_log_std, cfg.network_precision
+        ),
+        value=ValueNet(tuple(cfg.value_hidden), act, cfg.network_precision),
         obs_size=obs_size,
         action_size=action_size,
         action_transform=cfg.action_transform,

@@ -46,6 +46,7 @@ class PPOSchema:
     activation: str = "tanh"
     action_transform: str = "clip"
     init_log_std: float = -0.5
+    network_precision: str = "default"  # MLP matmuls: default (TF32 on GPUs) | high | highest
 
 
 @dataclass

@@ -108,6 +108,8 @@ BAD = [
     (["lfd.ratio=0.2", "lfd.demos=/nonexistent/demos.npz"], "does not exist"),
     (["resume=/nonexistent/run"], "no run there"),
     (["matmul_precision=fast"], "matmul_precision"),
+    (["ppo.network_precision=fp8"], r"ppo.network_precision must be one of default, high, highest"),
+    (["time_limit_s=0"], "time_limit_s must be > 0"),
 ]
 
 

@@ -281,3 +281,23 @@ def test_masked_updates_leave_policy_as_after_unmasked_steps(kl_runs):
         state_single.value_params,
     )
     assert max(jax.tree.leaves(diff)) > 0
+
+
+@pytest.mark.parametrize("prec", ["default", "highest"])
+def test_network_matmuls_keep_their_precision_under_a_global_highest(prec):
+    # The physics runs under jax_default_matmul_precision=highest; the MLPs carry their own.
+    import re
+
+    net = make_networks(3, 2, PPOConfig(policy_hidden=(4,), value_hidden=(4,),
+                                        network_precision=prec))  # fmt: skip
+    pp, vp = net.init(jax.random.PRNGKey(0))
+    x = jnp.ones((5, 3))
+    with jax.default_matmul_precision("highest"):
+        txt = jax.jit(
+            lambda p, v: net.value.apply(v, x).sum() + net.policy.apply(p, x)[0].sum()
+            + jnp.dot(x, x.T).sum()  # an unannotated matmul, as in the physics
+        ).lower(pp, vp).as_text()  # fmt: skip
+    found = re.findall(r"precision = \[(\w+), \w+\]", txt)
+    # 4 Dense layers (2 policy, 2 value) at ``prec`` + the unannotated one at HIGHEST
+    expected = {"DEFAULT": 4, "HIGHEST": 1} if prec == "default" else {"HIGHEST": 5}
+    assert {k: found.count(k) for k in set(found)} == expected, found

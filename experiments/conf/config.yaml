@@ -19,7 +19,8 @@ num_eval_envs: 4      # deterministic-policy eval episodes after every chunk (0 
 num_devices: 1        # data-parallel devices: envs sharded over a 1-D device mesh
 resume: null          # run directory to continue from its newest readable checkpoint
 overwrite: false      # allow a new run in a directory that already holds another run
-matmul_precision: highest  # jax_default_matmul_precision; MJX physics needs full fp32 matmuls
+matmul_precision: highest  # jax_default_matmul_precision (MJX physics needs full fp32 matmuls);
+                           # the policy/value MLPs use ppo.network_precision instead
 time_limit_s: null    # wall-clock budget (s, compile included): after the chunk that passes it,
                       # checkpoint and stop with status "time_limit" (exit 0; resume= continues)
 

@@ -23,3 +23,4 @@ value_hidden: [256, 256, 256, 256, 256]
 activation: swish
 action_transform: tanh    # Brax squashes with tanh
 init_log_std: 0.0
+network_precision: default  # policy/value MLP matmuls (TF32 on GPUs); physics: matmul_precision

@@ -22,3 +22,4 @@ value_hidden: [64, 64]    # value MLP
 activation: tanh          # hidden activation
 action_transform: clip    # Gaussian sample clipped to [-1, 1]; log-prob of the unclipped sample
 init_log_std: -0.5        # initial log std (SpinningUp)
+network_precision: default  # policy/value MLP matmuls (TF32 on GPUs); physics: matmul_precision

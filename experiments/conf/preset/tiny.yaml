@@ -21,3 +21,4 @@ value_hidden: [16, 16]
 activation: tanh
 action_transform: clip
 init_log_std: -0.5
+network_precision: default  # policy/value MLP matmuls (TF32 on GPUs); physics: matmul_precision
