@@ -663,6 +663,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--demos", default=None, help="demo dataset (.npz); default: synthetic frames")
     p.add_argument("--demo-frames", type=int, default=20_000, help="synthetic demo frames")
     p.add_argument("--json", default=None, help="write all numbers here")
+    p.add_argument("--matmul-precision", default=None, choices=["default", "high", "highest"],
+                   help="jax_default_matmul_precision for everything (the CLI runs 'highest'); "
+                        "default: JAX's own")  # fmt: skip
     args = p.parse_args(argv)
     args.env = _split_list(args.env) or ["ant"]
     args.num_envs = _split_list(args.num_envs, int) or [None]
@@ -907,6 +910,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
     args = parse_args(argv)
     warnings.filterwarnings("ignore", message=".*[Dd]onat.*")
     warnings.filterwarnings("ignore", message=".*Brax System.*")
+    if args.matmul_precision:  # before anything is traced; the MLPs keep ppo.network_precision
+        jax.config.update("jax_default_matmul_precision", args.matmul_precision)
     dev = jax.devices()[0]
     rows: list[dict] = []
     t_all = time.perf_counter()
@@ -927,7 +932,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
         f"\ndevice: {dev.device_kind} ({dev.platform}); jax {result['versions']['jax']}, "
         f"brax {result['versions']['brax']}, mujoco {result['versions']['mujoco']}, "
         f"mjx {result['versions']['mujoco-mjx']}; preset {args.preset}; "
-        f"total {result['total_s']:.0f}s"
+        f"matmul precision {result['matmul_precision']}; total {result['total_s']:.0f}s"
     )
     print(format_table(rows))
     return result
@@ -943,6 +948,7 @@ def _result(argv, args, dev, rows, t_all) -> dict:
         "num_devices": jax.device_count(),
         "versions": _versions(),
         "preset": args.preset,
+        "matmul_precision": args.matmul_precision or "jax default",
         "options": {k: v for k, v in vars(args).items()},
         "total_s": time.perf_counter() - t_all,
         "results": rows,

@@ -3,6 +3,8 @@
 #   STAGE=2: humanoid at Brax's settings (same parts) + inmoov/jaka raw and training at 1024/4096 envs
 #   STAGE=3: ant LfD on/off + per-stage epoch timing, then hopper paper 5 seeds vs 1 (long compiles)
 #   STAGE=4: humanoid LfD on/off + per-stage timing, then inmoov/jaka raw and training at 4096 envs
+#   STAGE=5: ant and humanoid raw / Brax / ours under matmul precision 'highest' (the CLI's, and
+#            MuJoCo Playground's advice for MJX); stages 1-4 run at JAX's default precision
 # Each part has its own time limit; throughput.py rewrites its JSON after every finished workload.
 source bench/gpu/prelude.sh
 set -o pipefail
@@ -23,6 +25,11 @@ elif [ "$STAGE" = 4 ]; then
   part humanoid_stages ${T_HUM:-300} --env humanoid --preset brax --repeats 3 --parts ours,lfd,stages
   part robots_4096 ${T_ROB:-250} --env inmoov,jaka --num-envs 4096 --preset massive --repeats 2 \
     --parts raw,ours
+elif [ "$STAGE" = 5 ]; then
+  part ant_highest ${T_ANT:-250} --env ant --preset brax --repeats 3 --parts raw,brax,ours \
+    --matmul-precision highest
+  part humanoid_highest ${T_HUM:-300} --env humanoid --preset brax --repeats 3 \
+    --parts raw,brax,ours --matmul-precision highest
 else
   part humanoid ${T_HUM:-380} --env humanoid --preset brax --repeats 3 --parts raw,brax,ours,lfd
   part robots ${T_ROB:-170} --env inmoov,jaka --num-envs 1024,4096 --preset massive --repeats 2 \
