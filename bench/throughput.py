@@ -81,6 +81,7 @@ class Shape:
     value_hidden: tuple[int, ...] = (64, 64)
     activation: str = "tanh"
     note: str = ""
+    target_kl: float = 0.01  # ours only: KL early stopping (0 = off, as in Brax)
 
     @property
     def steps_per_epoch(self) -> int:
@@ -114,13 +115,13 @@ class Shape:
 def _brax_ant(note: str) -> Shape:
     # Brax's published Ant: 4096 envs, batch 2048, unroll 5, 32 minibatches, 4 updates;
     # ours: 4096 envs x 80 steps = 327,680 env steps/epoch, 32 minibatches of 10,240, 4 passes.
-    return Shape(4096, 2048, 5, 32, 4, 5, 100, (32,) * 4, (256,) * 5, "swish", note)
+    return Shape(4096, 2048, 5, 32, 4, 5, 100, (32,) * 4, (256,) * 5, "swish", note, 0.0)
 
 
 def _brax_humanoid(note: str) -> Shape:
     # Brax's published Humanoid: 2048 envs, batch 1024, unroll 10, 32 minibatches, 8 updates;
     # ours: 2048 envs x 160 steps = 327,680 env steps/epoch, 32 minibatches of 10,240, 8 passes.
-    return Shape(2048, 1024, 10, 32, 8, 5, 100, (32,) * 4, (256,) * 5, "swish", note)
+    return Shape(2048, 1024, 10, 32, 8, 5, 100, (32,) * 4, (256,) * 5, "swish", note, 0.0)
 
 
 def preset_shape(preset: str, env_name: str) -> Shape:
@@ -132,7 +133,7 @@ def preset_shape(preset: str, env_name: str) -> Shape:
         return Shape(4, 4, 1000, 1, 40, 2, 1000, note="paper Table 2")
     if preset == "massive":
         # Paper hyperparameters' networks on a GPU-sized batch: 4096 envs x 32 steps.
-        return Shape(4096, 1024, 16, 8, 4, 5, 100, note="massive")
+        return Shape(4096, 1024, 16, 8, 4, 5, 100, note="massive", target_kl=0.0)
     if preset == "brax":
         if "humanoid" in env_name or env_name == "inmoov":
             return _brax_humanoid("Brax published Humanoid settings")
@@ -393,10 +394,11 @@ def bench_brax(env, name: str, shape: Shape, repeats: int, episode_length: int):
 # (c)-(e) our trainer
 
 
-def make_config(name: str, shape: Shape, episode_length: int, seeds: int = 1, ratio: float = 0.0):
+def make_config(name: str, shape: Shape, episode_length: int, seeds: int = 1, ratio: float = 0.0,
+                ppo_overrides: dict | None = None):  # fmt: skip
     from demoppo_jax.config import LfDConfig, PPOConfig, TrainConfig
 
-    ppo_cfg = PPOConfig(
+    fields = dict(
         num_envs=shape.num_envs,
         unroll_length=shape.unroll_length,
         num_minibatches=shape.num_minibatches,
@@ -404,7 +406,9 @@ def make_config(name: str, shape: Shape, episode_length: int, seeds: int = 1, ra
         policy_hidden=tuple(shape.policy_hidden),
         value_hidden=tuple(shape.value_hidden),
         activation=shape.activation,
+        target_kl=shape.target_kl,
     )
+    ppo_cfg = PPOConfig(**{**fields, **(ppo_overrides or {})})
     return TrainConfig(
         env=name,
         episode_length=episode_length,
@@ -645,6 +649,24 @@ def _split_list(values: Sequence[str] | None, cast=str) -> list:
     return out
 
 
+def _ppo_overrides(p: argparse.ArgumentParser, items: Sequence[str]) -> dict:
+    import yaml
+
+    from demoppo_jax.config import PPOConfig
+
+    fields = {f.name for f in dataclasses.fields(PPOConfig)}
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or key not in fields:
+            p.error(
+                f"--ppo {item!r}: expected KEY=VALUE with KEY one of {', '.join(sorted(fields))}"
+            )
+        v = yaml.safe_load(value)
+        out[key] = tuple(v) if isinstance(v, list) else v
+    return out
+
+
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
@@ -663,12 +685,16 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--demos", default=None, help="demo dataset (.npz); default: synthetic frames")
     p.add_argument("--demo-frames", type=int, default=20_000, help="synthetic demo frames")
     p.add_argument("--json", default=None, help="write all numbers here")
+    p.add_argument("--ppo", action="append", default=[], metavar="KEY=VALUE",
+                   help="PPOConfig field for our trainer, e.g. --ppo network_precision=highest "
+                        "(repeatable; YAML values)")  # fmt: skip
     p.add_argument("--matmul-precision", default=None, choices=["default", "high", "highest"],
                    help="jax_default_matmul_precision for everything (the CLI runs 'highest'); "
                         "default: JAX's own")  # fmt: skip
     args = p.parse_args(argv)
     args.env = _split_list(args.env) or ["ant"]
     args.num_envs = _split_list(args.num_envs, int) or [None]
+    args.ppo = _ppo_overrides(p, args.ppo)
     args.parts = _split_list([args.parts])
     bad = sorted(set(args.parts) - set(ALL_PARTS))
     if bad:
@@ -796,20 +822,20 @@ def bench_env(name: str, num_envs: int | None, args, save=None) -> list[dict]:
     want_seeds = "seeds" in parts and args.seeds > 1
     lfd_trainer, ours_trainer, dnote = None, None, ""
     if "ours" in parts or want_lfd or want_seeds or "stages" in parts:
-        cfg = make_config(name, shape, ep_len)
+        cfg = make_config(name, shape, ep_len, ppo_overrides=args.ppo)
         out = _run_part(rows, prepare_ours, name, "ours train chunk", n, cfg)
         if out:
             jobs["ours"], ours_trainer = out
     if want_lfd:
         demos, dnote = load_demos(args.demos, name, env.observation_size, env.action_size,
                                   args.demo_frames)  # fmt: skip
-        cfg = make_config(name, shape, ep_len, ratio=args.lfd_ratio)
+        cfg = make_config(name, shape, ep_len, ratio=args.lfd_ratio, ppo_overrides=args.ppo)
         label = f"ours +LfD r={args.lfd_ratio:g}"
         out = _run_part(rows, prepare_ours, name, label, n, cfg, demos, label, "lfd")
         if out:
             jobs["lfd"], lfd_trainer = out
     if want_seeds:
-        cfg = make_config(name, shape, ep_len, seeds=args.seeds)
+        cfg = make_config(name, shape, ep_len, seeds=args.seeds, ppo_overrides=args.ppo)
         label = f"ours seeds={args.seeds}"
         out = _run_part(rows, prepare_ours, name, label, n, cfg, None, label, "seeds")
         if out:

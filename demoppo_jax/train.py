@@ -208,12 +208,17 @@ class Trainer:
             pp, vp, popt, vopt, stopped = carry
             mb, dp_mb = data
             (_, pm), pg = jax.value_and_grad(p_loss, has_aux=True)(pp, normalizer, mb, dp_mb)
-            if cfg.target_kl > 0:
-                stopped = stopped | (pm["train/approx_kl"] > kl_limit)
             upd, new_popt = ptx.update(pg, popt, pp)
             new_pp = optax.apply_updates(pp, upd)
-            keep = lambda old, new: jax.tree.map(lambda o, n: jnp.where(stopped, o, n), old, new)  # noqa: E731
-            pp, popt = keep(pp, new_pp), keep(popt, new_popt)
+            if cfg.target_kl > 0:  # static: without early stopping no masking work is traced
+                stopped = stopped | (pm["train/approx_kl"] > kl_limit)
+                stop_now = stopped
+
+                def keep(old, new):
+                    return jax.tree.map(lambda o, n: jnp.where(stop_now, o, n), old, new)
+
+                new_pp, new_popt = keep(pp, new_pp), keep(popt, new_popt)
+            pp, popt = new_pp, new_popt
             (_, vm), vg = jax.value_and_grad(v_loss, has_aux=True)(vp, normalizer, mb)
             upd, vopt = vtx.update(vg, vopt, vp)
             vp = optax.apply_updates(vp, upd)
