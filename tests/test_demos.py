@@ -551,3 +551,16 @@ def test_inspect_cli_bad_file(good_file, tmp_path, capsys):
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().splitlines()[-1].startswith("error:")
     assert proc.stdout == ""
+
+
+@pytest.mark.parametrize("env_name", ["hopper", "swimmer"])
+def test_shipped_expert_policies_load(env_name):
+    # demos/<env>/expert_ppo/policy/ is what `make_demos expert.checkpoint=...` re-records from.
+    from demoppo_jax import checkpoint as ckpt
+
+    path = Path(__file__).parents[1] / "demos" / env_name / "expert_ppo" / "policy"
+    fn, trainer, info = ckpt.load_policy(path)
+    assert trainer.config.env == env_name and info["train_steps"] >= 1_000_000
+    obs = jnp.zeros((3, trainer.env.observation_size))
+    act = np.asarray(fn(obs))
+    assert act.shape == (3, trainer.env.action_size) and np.all(np.abs(act) <= 1.0)
