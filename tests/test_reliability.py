@@ -964,3 +964,20 @@ def test_exported_policy_matches_run_and_bad_files_are_named(base_run, tmp_path)
     bad(
         "shapes", write(ckpt.POLICY_META, json.dumps(wider)), r"shapes/policy.msgpack is unreadable"
     )
+
+
+def test_evaluate_takes_a_run_dir_or_an_exported_policy(base_run, tmp_path, capsys):
+    from experiments import evaluate as ev
+    from experiments.common import run_compose_app
+
+    exp = ckpt.export_policy(base_run, tmp_path / "policy")
+    outs = [run_compose_app("evaluate", ev.evaluate, [f"checkpoint={p}", "episodes=3"])
+            for p in (base_run, exp)]  # fmt: skip
+    assert outs[0]["eval/episode_reward"] == outs[1]["eval/episode_reward"]
+    assert np.isfinite(outs[0]["eval/episode_reward"]) and outs[1]["env"] == "probe_reach"
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        run_compose_app("evaluate", ev.evaluate, [f"checkpoint={tmp_path / 'nope'}"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "neither a run directory" in err and "nor an exported policy" in err
