@@ -1,5 +1,5 @@
 # python -m experiments.evaluate checkpoint=<run dir> [episodes=10] [render=true]
-checkpoint: ???        # run directory (with checkpoints/) of experiments.run or make_demos
+checkpoint: ???        # run directory (with checkpoints/) or an exported policy dir (policy.json)
 run: 0                 # which vmapped run (seed x ratio) of the checkpoint to evaluate
 episodes: 10           # deterministic-policy episodes
 seed: 0                # seed of the evaluation episodes' initial states
