@@ -3,10 +3,10 @@
 # then 100 deterministic episodes recorded there. Per env, $OUT/<env>.tgz holds the exported
 # policy (policy.msgpack + policy.json: re-record anywhere with expert.checkpoint=...), the
 # learning curve, metrics.csv, summary.json, the make_demos log and, when small, the dataset.
-#   usage: T=420 ENVS="ant humanoid hopper swimmer jaka" bash bench/gpu/experts.sh
+#   usage: T=420 ENVS="ant humanoid hopper jaka" bash bench/gpu/experts.sh  (swimmer: done on CPU)
 source ${PRELUDE:-bench/gpu/prelude.sh}  # PRELUDE=/dev/null: a CPU dry run with the venv
 T=${T:-420}
-ENVS=${ENVS:-ant humanoid hopper swimmer jaka}
+ENVS=${ENVS:-ant humanoid hopper jaka}
 COMMON='"logging.progress=false","logging.tensorboard=false","num_eval_envs=16","time_limit_s='$T'"'
 declare -A OV=(  # expert.ppo_overrides per env (besides COMMON); make_demos adds preset=massive
   [ant]='"epochs_per_chunk=10"'
