@@ -190,6 +190,14 @@ def restore(run_dir: str | Path, abstract_state, step: int | None = None,
     raise CheckpointError(f"no readable checkpoint in {run_dir / CHECKPOINT_DIR}: {errors}")
 
 
+def write_atomic(path: str | Path, data: bytes | str) -> None:
+    """Write-then-rename: a reader or a kill never sees a truncated file."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(data.encode() if isinstance(data, str) else data)
+    tmp.replace(path)
+
+
 POLICY_FILE, POLICY_META = "policy.msgpack", "policy.json"
 POLICY_FORMAT = "demoppo-policy"
 
@@ -216,10 +224,8 @@ def export_policy(run_dir: str | Path, out_dir: str | Path, run: int = 0,
     payload = serialization.to_bytes(jax.device_get({"policy_params": pp, "normalizer": norm}))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    for name, data in ((POLICY_FILE, payload), (POLICY_META, json.dumps(meta, indent=2).encode())):
-        tmp = out / (name + ".tmp")
-        tmp.write_bytes(data)
-        tmp.replace(out / name)  # atomic: a reader never sees half a file
+    write_atomic(out / POLICY_FILE, payload)
+    write_atomic(out / POLICY_META, json.dumps(meta, indent=2))
     return out
 
 
@@ -278,8 +284,12 @@ def load_policy(path: str | Path, run: int = 0, step: int | None = None):
     ``path`` is a run directory or an exported policy; ``info`` as in ``load_policy_params``.
     """
     trainer, pp, norm, info = load_policy_params(path, run, step)
-    fn = jax.jit(lambda obs: trainer.networks.deterministic(pp, norm, obs))
-    return fn, trainer, info
+    return policy_fn(trainer, pp, norm), trainer, info
+
+
+def policy_fn(trainer, policy_params, normalizer):
+    """Jitted deterministic policy obs -> action in [-1, 1] (the Gaussian mean, transformed)."""
+    return jax.jit(lambda obs: trainer.networks.deterministic(policy_params, normalizer, obs))
 
 
 def _without_lfd(config: TrainConfig) -> TrainConfig:

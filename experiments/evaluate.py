@@ -81,7 +81,7 @@ def evaluate(cfg) -> dict:
         trainer, pp, norm, _ = ckpt.load_policy_params(run_dir, run=cfg.run)
     except ckpt.CheckpointError as e:
         raise UserError(str(e)) from None
-    policy = jax.jit(lambda obs: trainer.networks.deterministic(pp, norm, obs))
+    policy = ckpt.policy_fn(trainer, pp, norm)
     env = trainer.env
     fn = jax.jit(
         lambda k: eval_fn(env, trainer.networks, pp, norm, k, cfg.episodes, env.episode_length)

@@ -114,13 +114,6 @@ def _warn(msg: str) -> None:
     print(f"warning: {msg}", file=sys.stderr, flush=True)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Write-then-rename: a kill never leaves a truncated file behind."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
 def _hydra_overrides() -> list[str]:
     try:
         return list(HydraConfig.get().overrides.task)
@@ -208,8 +201,8 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     if cfg.resume:
         print(f"resuming {run_dir} from epoch {resume_epoch} (checkpoint {step})")
     run_dir.mkdir(parents=True, exist_ok=True)
-    _write_atomic(run_dir / "config.yaml", OmegaConf.to_yaml(cfg))
-    _write_atomic(run_dir / "train_config.json", json.dumps(config.to_dict(), indent=2))
+    ckpt.write_atomic(run_dir / "config.yaml", OmegaConf.to_yaml(cfg))
+    ckpt.write_atomic(run_dir / "train_config.json", json.dumps(config.to_dict(), indent=2))
     print(f"run directory: {run_dir.absolute()}")
     if not cfg.resume:
         state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
@@ -328,7 +321,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         "last_checkpoint": last_saved["epoch"],
         "eval_return": {k: v.tolist() for k, v in last.eval_metrics.items()} if last else {},
     }
-    _write_atomic(run_dir / "summary.json", json.dumps(summary, indent=2))
+    ckpt.write_atomic(run_dir / "summary.json", json.dumps(summary, indent=2))
     if stop["signal"] and code == 0:
         print(
             f"interrupted by signal {stop['signal']} after epoch {summary['epochs']} "
