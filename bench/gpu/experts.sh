@@ -1,14 +1,15 @@
-# Issue 3 (+ issue 5's JAKA run) in ONE device call: PPO experts for ENVS trained side by side
-# on the one GPU, each for at most T seconds of wall clock (time_limit_s: checkpointed stop),
-# then 100 deterministic episodes recorded there. Per env, $OUT/<env>.tgz holds the exported
-# policy (policy.msgpack + policy.json: re-record anywhere with expert.checkpoint=...), the
-# learning curve, metrics.csv, summary.json, the make_demos log and, when small, the dataset.
-#   usage: T=420 ENVS="ant humanoid hopper jaka" bash bench/gpu/experts.sh  (swimmer: done on CPU)
+# Issue 3 (+ issue 5's JAKA run) in ONE device call: experts for JOBS trained side by side on the
+# one GPU, each for at most T seconds of wall clock (PPO: time_limit_s, a checkpointed stop; SAC:
+# a step budget), then 100 deterministic episodes recorded there. Per job, $OUT/<job>.tgz holds
+# the exported policy (PPO: policy/ = policy.msgpack + policy.json; SAC: params.pkl + expert.json;
+# re-record anywhere with expert.checkpoint=...), learning curve, metrics, the make_demos log and,
+# when small, the dataset.
+#   usage: T=380 JOBS="ant humanoid hopper hopper-sac jaka" bash bench/gpu/experts.sh
 source ${PRELUDE:-bench/gpu/prelude.sh}  # PRELUDE=/dev/null: a CPU dry run with the venv
-T=${T:-420}
-ENVS=${ENVS:-ant humanoid hopper jaka}
+T=${T:-380}
+JOBS=${JOBS:-${ENVS:-ant humanoid hopper hopper-sac jaka}}
 COMMON='"logging.progress=false","logging.tensorboard=false","num_eval_envs=16","time_limit_s='$T'"'
-declare -A OV=(  # expert.ppo_overrides per env (besides COMMON); make_demos adds preset=massive
+declare -A OV=(  # expert.ppo_overrides per job (besides COMMON); make_demos adds preset=massive
   [ant]='"epochs_per_chunk=10"'
   # Brax's published Humanoid PPO settings on the massive preset's networks
   [humanoid]='"epochs_per_chunk=5","ppo.num_envs=2048","ppo.unroll_length=160","ppo.update_epochs=8","ppo.reward_scaling=0.1","ppo.entropy_coef=0.001"'
@@ -16,26 +17,36 @@ declare -A OV=(  # expert.ppo_overrides per env (besides COMMON); make_demos add
   [hopper]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=32","ppo.num_minibatches=4"'
   [swimmer]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=32","ppo.num_minibatches=4","ppo.gamma=0.9999"'
   [jaka]='"epochs_per_chunk=10","ppo.num_envs=1024","ppo.unroll_length=64"'
+  [jaka-bonus]='"epochs_per_chunk=10","ppo.num_envs=1024","ppo.unroll_length=64"'
 )
-declare -A ENV_ARGS=([jaka]="env.episode_length=500")
-for e in $ENVS; do
+# extra make_demos arguments per job; a job named <env>-<suffix> runs env <env>
+declare -A ARGS=(
+  [jaka]="env.episode_length=500"
+  [jaka-bonus]="env.episode_length=500 ++env.overrides.press_bonus=50.0"
+  # Brax's published SAC settings for Hopper (reward scale 30, discount 0.997)
+  [probe_reach-sac]="expert.algo=sac expert.total_steps=${SAC_STEPS:-1000000}"
+  [hopper-sac]="expert.algo=sac expert.total_steps=${SAC_STEPS:-1000000} expert.sac.reward_scaling=30 expert.sac.discounting=0.997"
+)
+for j in $JOBS; do
+  e=${j%%-*}
   (
-    mkdir -p /tmp/x/$e
-    timeout $((T + 150)) python3 -m experiments.make_demos env=$e ${ENV_ARGS[$e]:-} \
-      expert.total_steps=1000000000 "expert.ppo_overrides=[$COMMON${OV[$e]:+,${OV[$e]}}]" \
-      out=/tmp/x/$e/expert.npz expert.dir=/tmp/x/$e/expert_ppo > /tmp/x/$e/make_demos.log 2>&1
-    echo "[$e] make_demos exit $?" >> /tmp/x/$e/make_demos.log
-    if [ "$e" = jaka ] && [ -d /tmp/x/$e/expert_ppo/policy ]; then
-      timeout 120 python3 bench/robot_distance.py /tmp/x/$e/expert_ppo/policy 16 >> /tmp/x/$e/make_demos.log 2>&1
+    mkdir -p /tmp/x/$j
+    timeout $((T + 150)) python3 -m experiments.make_demos env=$e ${ARGS[$j]:-expert.total_steps=1000000000} \
+      "expert.ppo_overrides=[$COMMON${OV[$j]:+,${OV[$j]}}]" \
+      out=/tmp/x/$j/expert.npz expert.dir=/tmp/x/$j/expert > /tmp/x/$j/make_demos.log 2>&1
+    echo "[$j] make_demos exit $?" >> /tmp/x/$j/make_demos.log
+    if [ "$e" = jaka ] && [ -d /tmp/x/$j/expert/policy ]; then
+      timeout 120 python3 bench/robot_distance.py /tmp/x/$j/expert/policy 16 >> /tmp/x/$j/make_demos.log 2>&1
     fi
   ) &
 done
 wait
-for e in $ENVS; do
-  d=/tmp/x/$e; cp $d/expert_ppo/{metrics.csv,learning_curve.png,summary.json,train_config.json} $d/ 2>/dev/null
-  cp -r $d/expert_ppo/policy $d/ 2>/dev/null
+for j in $JOBS; do
+  d=/tmp/x/$j; x=$d/expert
+  cp $x/{metrics.csv,learning_curve.png,summary.json,train_config.json,params.pkl,expert.json} $d/ 2>/dev/null
+  cp -r $x/policy $d/ 2>/dev/null
   small=$(find $d -maxdepth 1 -name expert.npz -size -14M)
-  tar czf $OUT/$e.tgz -C $d make_demos.log metrics.csv learning_curve.png summary.json \
-    train_config.json policy $(basename -a $small 2>/dev/null) 2>/dev/null
-  echo "=== $e"; grep -v -i -e warp -e "warn" -e "^ *$" $d/make_demos.log | tail -14
+  tar czf $OUT/$j.tgz -C $d $(cd $d && ls -d make_demos.log metrics.csv learning_curve.png summary.json \
+    train_config.json params.pkl expert.json policy 2>/dev/null) $(basename -a $small 2>/dev/null)
+  echo "=== $j"; grep -v -i -e warp -e "warn" -e "^ *$" $d/make_demos.log | tail -14
 done
