@@ -81,12 +81,12 @@ def test_model_structure(env):
     # MJX-fast options: few iterations, no Euler damping, a contact cap
     assert m.opt.iterations <= 4 and m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP
     assert m.numeric("max_contact_points").data[0] > 0
-    # only arm-obstacle and tool-button pairs are collision candidates
+    # only arm-obstacle, arm-floor and tool-button pairs are collision candidates
     pairs = {
         frozenset((m.geom(g1).name, m.geom(g2).name))
         for g1, g2, _ in collision_driver.geom_pairs(m)
     }
-    expected = {frozenset((g, C.OBSTACLE_GEOM)) for g in C.ARM_GEOMS}
+    expected = {frozenset((g, o)) for g in C.ARM_GEOMS for o in (C.OBSTACLE_GEOM, "floor")}
     expected.add(frozenset((C.TOOL_GEOM, C.BUTTON_CAP_GEOM)))
     assert pairs == expected
     assert isinstance(env.sys, mjx.Model)
@@ -247,3 +247,24 @@ def test_random_rollout_finite_and_obstacle_bounces(env, fns):
     assert np.all(np.abs(np.asarray(s.pipeline_state.mocap_pos[:, 0, 0])) <= hi + 1e-6)
     assert np.all(np.asarray(s.done) == 0)
     assert float(jnp.abs(s.pipeline_state.qvel[:, :6]).max()) < 20.0
+
+
+# joint targets (from a policy trained without the floor) that fold the arm through the floor
+Q_THROUGH_FLOOR = (0.37, 4.62, 0.76, 4.62, 3.74, -6.13)
+
+
+def test_floor_stops_the_arm_and_is_not_an_obstacle_contact(env, fns, state0):
+    _, step = fns
+    s, target = state0, jnp.asarray(Q_THROUGH_FLOOR, jnp.float32)
+    zmin, contacts = np.inf, 0.0
+    for _ in range(120):
+        a = jnp.clip((target - s.pipeline_state.ctrl) / env._action_scale, -1, 1)  # noqa: SLF001
+        s = step(s, a)
+        zmin = min(zmin, float(s.pipeline_state.geom_xpos[:, env.mj_model.geom("tool_tip").id, 2].min()))
+        contacts = max(contacts, float(s.metrics["contacts"].max()))
+    # without the floor this pose puts the tool tip 0.23 m under it; the tip's radius is 0.02 m
+    assert zmin > 0.0, zmin
+    assert contacts == 0.0  # arm-floor contacts are not counted (or penalised) as obstacle hits
+    off = jaka.factory(floor_collision=False).mj_model
+    assert env.mj_model.geom_conaffinity[env.mj_model.geom("floor").id] == 2
+    assert off.geom_conaffinity[off.geom("floor").id] == 0

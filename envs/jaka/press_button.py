@@ -110,12 +110,15 @@ class JakaPressButton(Env):
         obstacle_dist_min: float = 0.05,
         contact_weight: float = 10.0,
         press_bonus: float = 10.0,
+        floor_collision: bool = True,
         episode_length: int | None = None,
         xml_path: str | None = None,
     ):
         self.mj_model = mujoco.MjModel.from_xml_path(str(xml_path or C.SCENE_XML))
-        self.sys = mjx.put_model(self.mj_model)
         m = self.mj_model
+        if floor_collision:  # arm-floor pairs (arm geoms have contype 2): no reaching through the floor
+            m.geom_conaffinity[m.geom("floor").id] = 2
+        self.sys = mjx.put_model(m)
         self._n_substeps = int(n_substeps)
         self._action_scale = float(action_scale)
         self._init_qpos = np.asarray(init_qpos, np.float32)
@@ -332,6 +335,7 @@ def default_config() -> dict[str, Any]:
         "obstacle_dist_min": 0.05,  # d_o is clipped from below at this (m)
         "contact_weight": 10.0,  # penalty per arm-obstacle contact (original 10; continuous 40)
         "press_bonus": 10.0,  # bonus per step while the button is pressed
+        "floor_collision": True,  # arm-floor contacts (off: the arm passes through the floor)
     }
 
 

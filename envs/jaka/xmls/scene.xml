@@ -7,7 +7,8 @@
 
   Contact candidates (MJX-fast): arm geoms contype=2, obstacle conaffinity=2 -> arm-obstacle pairs;
   tool tip contype=4|2, button cap conaffinity=4 -> the tool-button pair. Everything else
-  (floor, pedestal, button base, visual geoms) has contype=conaffinity=0.
+  (floor, pedestal, button base, visual geoms) has contype=conaffinity=0; the env's
+  floor_collision=True (default) sets the floor's conaffinity to 2 -> arm-floor pairs too.
 -->
 <mujoco model="jaka_zu7_press_button">
   <include file="jaka_zu7.xml"/>
