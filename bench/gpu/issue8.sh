@@ -5,6 +5,8 @@
 #   STAGE=4: humanoid LfD on/off + per-stage timing, then inmoov/jaka raw and training at 4096 envs
 #   STAGE=5: ant and humanoid raw / Brax / ours under matmul precision 'highest' (the CLI's, and
 #            MuJoCo Playground's advice for MJX); stages 1-4 run at JAX's default precision
+#   STAGE=6: ant Brax / ours / ours+LfD (after the fused LfD pass and KL-stop removal) + hopper seeds
+#   STAGE=7: humanoid Brax / ours / ours+LfD + inmoov/jaka raw and training at 4096 envs
 # Each part has its own time limit; throughput.py rewrites its JSON after every finished workload.
 source bench/gpu/prelude.sh
 set -o pipefail
@@ -24,6 +26,13 @@ elif [ "$STAGE" = 3 ]; then
 elif [ "$STAGE" = 4 ]; then
   part humanoid_stages ${T_HUM:-300} --env humanoid --preset brax --repeats 3 --parts ours,lfd,stages
   part robots_4096 ${T_ROB:-250} --env inmoov,jaka --num-envs 4096 --preset massive --repeats 2 \
+    --parts raw,ours
+elif [ "$STAGE" = 6 ]; then
+  part ant_vs_brax ${T_ANT:-280} --env ant --preset brax --repeats 2 --parts brax,ours,lfd
+  part hopper_seeds ${T_HOP:-250} --env hopper --preset paper --repeats 2 --parts ours,seeds --seeds 5
+elif [ "$STAGE" = 7 ]; then
+  part humanoid_vs_brax ${T_HUM:-320} --env humanoid --preset brax --repeats 2 --parts brax,ours,lfd
+  part robots_4096 ${T_ROB:-200} --env inmoov,jaka --num-envs 4096 --preset massive --repeats 2 \
     --parts raw,ours
 elif [ "$STAGE" = 5 ]; then
   part ant_highest ${T_ANT:-250} --env ant --preset brax --repeats 3 --parts raw,brax,ours \
