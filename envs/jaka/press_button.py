@@ -23,6 +23,9 @@ while a capsule obstacle slides back and forth along x through the workspace.
   d = |tool tip - button top|, d_o = |tool tip - obstacle centre|, n_contacts = arm-obstacle
   contacts with penetration (after the last physics substep), pressed = cap pushed down by at
   least ``press_depth``. Each term is in ``state.metrics``.
+* **Floor**: arm geoms collide with the floor (``floor_collision``, default on; as in the
+  original's PyBullet ground plane). Without it a policy learnt to fold the arm through the floor.
+  Floor contacts are neither counted nor penalised as obstacle contacts.
 * ``done`` is always 0: the episode length (original 2000 steps) is the training wrapper's job.
 """
 
