@@ -553,7 +553,7 @@ def test_inspect_cli_bad_file(good_file, tmp_path, capsys):
     assert proc.stdout == ""
 
 
-@pytest.mark.parametrize("env_name", ["hopper", "swimmer"])
+@pytest.mark.parametrize("env_name", ["hopper", "swimmer", "ant", "humanoid"])
 def test_shipped_expert_policies_load(env_name):
     # demos/<env>/expert_ppo/policy/ is what `make_demos expert.checkpoint=...` re-records from.
     from demoppo_jax import checkpoint as ckpt

@@ -268,3 +268,35 @@ def test_floor_stops_the_arm_and_is_not_an_obstacle_contact(env, fns, state0):
     off = jaka.factory(floor_collision=False).mj_model
     assert env.mj_model.geom_conaffinity[env.mj_model.geom("floor").id] == 2
     assert off.geom_conaffinity[off.geom("floor").id] == 0
+
+
+@pytest.fixture(scope="module")
+def cart():
+    env = jaka.factory(control="cartesian")
+    return env, jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
+
+
+def test_cartesian_control_moves_the_tool_as_commanded(cart):
+    env, reset, step = cart
+    assert env.action_size == 3
+    s = reset(jax.random.split(jax.random.PRNGKey(3), B))
+    s = _set(s, jnp.arange(B), obstacle=(-1.0, 0.3, C.OBSTACLE_HEIGHT))  # out of the way
+    tool = lambda s: np.asarray(s.pipeline_state.site_xpos[:, env._tool_site])  # noqa: E731, SLF001
+    # env i: 0 down, 1 +x, 2 -x, 3 hold; 15 steps of 0.01 m commands each (along y the home
+    # pose is near the reach limit (+y) or the shoulder singularity (-y))
+    cmd = np.array([[0, 0, -1], [1, 0, 0], [-1, 0, 0], [0, 0, 0]], np.float32)
+    p0 = tool(s)
+    for _ in range(15):
+        s = step(s, jnp.asarray(cmd))
+    for _ in range(10):  # let the servos catch up with the targets
+        s = step(s, jnp.zeros((B, 3)))
+    moved = tool(s) - p0
+    np.testing.assert_allclose(moved[:3], 0.15 * cmd[:3], atol=0.03)  # 0.15 m commanded
+    assert np.linalg.norm(moved[3]) < 0.02  # a zero command holds the pose
+    axis_z = np.asarray(s.pipeline_state.site_xmat[:, env._tool_site, 2, 2])  # noqa: SLF001
+    assert np.all(axis_z < -0.95), axis_z  # the tool still points down
+
+
+def test_bad_control_rejected():
+    with pytest.raises(ValueError, match=r"control must be one of joint, cartesian, got 'ik'"):
+        jaka.factory(control="ik")

@@ -7,6 +7,11 @@ while a capsule obstacle slides back and forth along x through the workspace.
   by ``action * action_scale`` (default 0.0628 rad = the Zu 7's 3.14 rad/s joint speed limit
   times the 0.02 s control period) and are clipped to the joint ranges. The targets live in
   ``data.ctrl`` (part of the physics state), so no extra bookkeeping is needed.
+  With ``control="cartesian"`` the action (3, in [-1, 1]) is instead the tool tip's motion
+  (``action * cartesian_step`` m per step, world frame, like the original's end-effector
+  actions): one damped-least-squares IK step turns it into the joint-target change (capped at
+  ``action_scale`` per joint) while keeping the tool pointing down. The servos' lag and gravity
+  sag are left to the closed loop (the observation holds button - tool).
 * **Observation** (26): joint angles (6), joint velocities (6), button - tool (3),
   tool - obstacle (3), target - joint angle (6, the servo lag, which the delta scheme makes part
   of the state), the obstacle's direction of motion (1, +-1) and the cap's press depth as a
@@ -55,6 +60,9 @@ def _contact(data: mjx.Data):
     """The mjx.Contact of ``data`` (moved to ``data._impl`` in recent MJX versions)."""
     impl = getattr(data, "_impl", None)
     return impl.contact if impl is not None and hasattr(impl, "contact") else data.contact
+
+
+CONTROLS = ("joint", "cartesian")  # action spaces (see the module docstring)
 
 
 def reward_terms(
@@ -114,6 +122,10 @@ class JakaPressButton(Env):
         contact_weight: float = 10.0,
         press_bonus: float = 10.0,
         floor_collision: bool = True,
+        control: str = "joint",
+        cartesian_step: float = 0.01,
+        ik_damping: float = 0.05,
+        orientation_gain: float = 0.3,
         episode_length: int | None = None,
         xml_path: str | None = None,
     ):
@@ -124,6 +136,12 @@ class JakaPressButton(Env):
         self.sys = mjx.put_model(m)
         self._n_substeps = int(n_substeps)
         self._action_scale = float(action_scale)
+        if control not in CONTROLS:
+            raise ValueError(f"control must be one of {', '.join(CONTROLS)}, got {control!r}")
+        self._control = control
+        self._cart_step = float(cartesian_step)
+        self._ik_damping = float(ik_damping)
+        self._orient_gain = float(orientation_gain)
         self._init_qpos = np.asarray(init_qpos, np.float32)
         self._init_noise = float(init_noise)
         self._button_x = tuple(map(float, button_x_range))
@@ -155,6 +173,7 @@ class JakaPressButton(Env):
         self._ctrl_lo = np.asarray(m.actuator_ctrlrange[:, 0], np.float32)
         self._ctrl_hi = np.asarray(m.actuator_ctrlrange[:, 1], np.float32)
         self._tool_site = m.site(C.TOOL_SITE).id
+        self._tool_body = int(m.site_bodyid[self._tool_site])
         self._button_site = m.site(C.BUTTON_SITE).id
         self._button_body = m.body(C.BUTTON_BODY).id
         self._obst_mocap = int(m.body_mocapid[m.body(C.OBSTACLE_BODY).id])
@@ -173,7 +192,7 @@ class JakaPressButton(Env):
 
     @property
     def action_size(self) -> int:
-        return 6
+        return 3 if self._control == "cartesian" else 6
 
     @property
     def backend(self) -> str:
@@ -205,7 +224,11 @@ class JakaPressButton(Env):
     def step(self, state: State, action: jax.Array) -> State:
         data = state.pipeline_state
         action = jnp.clip(_f32(action), -1.0, 1.0)
-        ctrl = jnp.clip(data.ctrl + action * self._action_scale, self._ctrl_lo, self._ctrl_hi)
+        if self._control == "cartesian":
+            dq = self._ik_delta(data, action * self._cart_step)
+        else:
+            dq = action * self._action_scale
+        ctrl = jnp.clip(data.ctrl + dq, self._ctrl_lo, self._ctrl_hi)
 
         # obstacle: slide along x, bounce at the limits
         direction = state.info["obstacle_dir"]
@@ -233,6 +256,29 @@ class JakaPressButton(Env):
         )
 
     # ------------------------------------------------------------ internals
+    def _ik_delta(self, data: mjx.Data, dx: jax.Array) -> jax.Array:
+        """Joint-target change that moves the tool tip by ``dx`` (world, m) and tilts the tool
+        towards pointing straight down: damped least squares on the site Jacobian, the tilt rows
+        weighted by ``orientation_gain`` (rotation about the tool axis is held), joints that
+        would pass their limits left out of a second solve, each change capped at
+        ``action_scale``."""
+        tool = data.site_xpos[self._tool_site]
+        jacp, jacr = mjx.jac(self.sys, data, tool, self._tool_body)  # (nv, 3) each
+        w = self._orient_gain
+        jac = jnp.concatenate([jacp[self._arm_vadr].T, w * jacr[self._arm_vadr].T])  # (6, 6)
+        axis = data.site_xmat[self._tool_site][:, 2]  # the tool's pointing direction
+        err = jnp.concatenate([dx, w * jnp.cross(axis, jnp.array([0.0, 0.0, -1.0], _F32))])
+        eye = self._ik_damping**2 * jnp.eye(6, dtype=_F32)
+
+        def solve(j):
+            return j.T @ jnp.linalg.solve(j @ j.T + eye, err)
+
+        dq = solve(jac)
+        target = data.ctrl + dq
+        blocked = ((target > self._ctrl_hi) & (dq > 0)) | ((target < self._ctrl_lo) & (dq < 0))
+        dq = solve(jnp.where(blocked[None, :], 0.0, jac))
+        return jnp.clip(dq, -self._action_scale, self._action_scale)
+
     def model_with_button(self, button_pos: jax.Array) -> mjx.Model:
         """The MJX model with the button (a static body: its cap is a jointed child, which MJX
         would not carry along with a mocap body) at ``button_pos``; per env under vmap."""
@@ -339,6 +385,10 @@ def default_config() -> dict[str, Any]:
         "contact_weight": 10.0,  # penalty per arm-obstacle contact (original 10; continuous 40)
         "press_bonus": 10.0,  # bonus per step while the button is pressed
         "floor_collision": True,  # arm-floor contacts (off: the arm passes through the floor)
+        "control": "joint",  # joint: action = delta joint targets (6) | cartesian: tool motion (3)
+        "cartesian_step": 0.01,  # cartesian: tool displacement (m) per step at |action| = 1
+        "ik_damping": 0.05,  # cartesian: damping of the least-squares IK step
+        "orientation_gain": 0.3,  # cartesian: weight (m/rad) of keeping the tool pointing down
     }
 
 
