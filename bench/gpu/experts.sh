@@ -4,10 +4,12 @@
 # the exported policy (PPO: policy/ = policy.msgpack + policy.json; SAC: params.pkl + expert.json;
 # re-record anywhere with expert.checkpoint=...), learning curve, metrics, the make_demos log and,
 # when small, the dataset.
-#   usage: T=380 JOBS="ant humanoid hopper hopper-sac jaka" bash bench/gpu/experts.sh
+#   usage: T=380 JOBS="hopper-sac jaka" bash bench/gpu/experts.sh
+# Jobs share the GPU by time-slicing: throughput-bound ones (ant, humanoid: done, session 3) starve
+# latency-bound ones (hopper's 1000-step sequential rollouts, SAC) - run at most two at once.
 source ${PRELUDE:-bench/gpu/prelude.sh}  # PRELUDE=/dev/null: a CPU dry run with the venv
 T=${T:-380}
-JOBS=${JOBS:-${ENVS:-ant humanoid hopper hopper-sac jaka}}
+JOBS=${JOBS:-${ENVS:-hopper-sac jaka}}
 COMMON='"logging.progress=false","logging.tensorboard=false","num_eval_envs=16","time_limit_s='$T'"'
 declare -A OV=(  # expert.ppo_overrides per job (besides COMMON); make_demos adds preset=massive
   [ant]='"epochs_per_chunk=10"'
