@@ -256,11 +256,11 @@ Q_THROUGH_FLOOR = (0.37, 4.62, 0.76, 4.62, 3.74, -6.13)
 def test_floor_stops_the_arm_and_is_not_an_obstacle_contact(env, fns, state0):
     _, step = fns
     s, target = state0, jnp.asarray(Q_THROUGH_FLOOR, jnp.float32)
-    zmin, contacts = np.inf, 0.0
+    zmin, contacts, tip = np.inf, 0.0, env.mj_model.geom("tool_tip").id
     for _ in range(120):
         a = jnp.clip((target - s.pipeline_state.ctrl) / env._action_scale, -1, 1)  # noqa: SLF001
         s = step(s, a)
-        zmin = min(zmin, float(s.pipeline_state.geom_xpos[:, env.mj_model.geom("tool_tip").id, 2].min()))
+        zmin = min(zmin, float(s.pipeline_state.geom_xpos[:, tip, 2].min()))
         contacts = max(contacts, float(s.metrics["contacts"].max()))
     # without the floor this pose puts the tool tip 0.23 m under it; the tip's radius is 0.02 m
     assert zmin > 0.0, zmin

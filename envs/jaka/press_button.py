@@ -8,10 +8,10 @@ while a capsule obstacle slides back and forth along x through the workspace.
   times the 0.02 s control period) and are clipped to the joint ranges. The targets live in
   ``data.ctrl`` (part of the physics state), so no extra bookkeeping is needed.
   With ``control="cartesian"`` the action (3, in [-1, 1]) is instead the tool tip's motion
-  (``action * cartesian_step`` m per step, world frame, like the original's end-effector
-  actions): one damped-least-squares IK step turns it into the joint-target change (capped at
-  ``action_scale`` per joint) while keeping the tool pointing down. The servos' lag and gravity
-  sag are left to the closed loop (the observation holds button - tool).
+  (``action * cartesian_step`` m per step, world frame; the S-RL Toolbox's robot envs default
+  to such end-effector actions): one damped-least-squares IK step turns it into the
+  joint-target change (capped at ``action_scale`` per joint) while keeping the tool pointing
+  down. Servo lag and gravity sag are left to the closed loop (the observation has button - tool).
 * **Observation** (26): joint angles (6), joint velocities (6), button - tool (3),
   tool - obstacle (3), target - joint angle (6, the servo lag, which the delta scheme makes part
   of the state), the obstacle's direction of motion (1, +-1) and the cap's press depth as a
@@ -131,7 +131,7 @@ class JakaPressButton(Env):
     ):
         self.mj_model = mujoco.MjModel.from_xml_path(str(xml_path or C.SCENE_XML))
         m = self.mj_model
-        if floor_collision:  # arm-floor pairs (arm geoms have contype 2): no reaching through the floor
+        if floor_collision:  # arm-floor pairs (arm geoms have contype 2)
             m.geom_conaffinity[m.geom("floor").id] = 2
         self.sys = mjx.put_model(m)
         self._n_substeps = int(n_substeps)
