@@ -564,3 +564,18 @@ def test_shipped_expert_policies_load(env_name):
     obs = jnp.zeros((3, trainer.env.observation_size))
     act = np.asarray(fn(obs))
     assert act.shape == (3, trainer.env.action_size) and np.all(np.abs(act) <= 1.0)
+
+
+def test_shipped_hopper_sac_expert_and_dataset():
+    # demos/hopper/expert_sac/ (Brax SAC params) re-records the shipped demos/hopper/expert.npz
+    from experiments.make_demos import _sac_policy
+
+    root = Path(__file__).parents[1] / "demos" / "hopper"
+    env = envs.make("hopper")
+    policy, steps = _sac_policy(root / "expert_sac", env)
+    assert steps >= 1_000_000
+    act = np.asarray(policy(jnp.zeros((3, env.observation_size)), jax.random.PRNGKey(0)))
+    assert act.shape == (3, env.action_size) and np.all(np.abs(act) <= 1.0)
+    ds = demos.load(root / "expert.npz", env="hopper")
+    assert ds.meta["expert"]["algo"] == "sac" and ds.meta["num_episodes"] >= 40
+    assert ds.meta["return_mean"] >= 2500  # above make_demos' expert bar for hopper
