@@ -32,8 +32,8 @@ BUTTON_AT = (0.1, 0.45, 0.0)
 
 
 @pytest.fixture(scope="module")
-def env():
-    return registry.make("jaka")
+def env():  # joint-space actions: the tests drive the arm through known joint targets
+    return registry.make("jaka", control="joint")
 
 
 @pytest.fixture(scope="module")
@@ -272,7 +272,7 @@ def test_floor_stops_the_arm_and_is_not_an_obstacle_contact(env, fns, state0):
 
 @pytest.fixture(scope="module")
 def cart():
-    env = jaka.factory(control="cartesian")
+    env = jaka.factory()  # the default control: cartesian
     return env, jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
 
 

@@ -3,15 +3,17 @@
 The arm (6 position-servoed hinge joints) must press a button on the floor with its tool tip
 while a capsule obstacle slides back and forth along x through the workspace.
 
-* **Action** (6, in [-1, 1]): *delta joint targets*. Each step the position servos' targets move
-  by ``action * action_scale`` (default 0.0628 rad = the Zu 7's 3.14 rad/s joint speed limit
-  times the 0.02 s control period) and are clipped to the joint ranges. The targets live in
-  ``data.ctrl`` (part of the physics state), so no extra bookkeeping is needed.
-  With ``control="cartesian"`` the action (3, in [-1, 1]) is instead the tool tip's motion
-  (``action * cartesian_step`` m per step, world frame; the S-RL Toolbox's robot envs default
-  to such end-effector actions): one damped-least-squares IK step turns it into the
-  joint-target change (capped at ``action_scale`` per joint) while keeping the tool pointing
-  down. Servo lag and gravity sag are left to the closed loop (the observation has button - tool).
+* **Action**, ``control="cartesian"`` (default; 3, in [-1, 1]): the tool tip's motion,
+  ``action * cartesian_step`` m per step in the world frame (the S-RL Toolbox's robot envs
+  default to such end-effector actions). One damped-least-squares IK step turns it into a change
+  of the position servos' joint targets (capped at ``action_scale`` per joint, joints at their
+  limits left out) while keeping the tool pointing down; servo lag and gravity sag are left to
+  the closed loop (the observation has button - tool). On CPU this learnt the press in 1 M steps
+  far better than joint actions (BENCHMARKS.md).
+  ``control="joint"`` (6, in [-1, 1]): *delta joint targets*, the targets move by
+  ``action * action_scale`` (default 0.0628 rad = the Zu 7's 3.14 rad/s joint speed limit times
+  the 0.02 s control period). Either way the targets live in ``data.ctrl`` (part of the physics
+  state), clipped to the joint ranges, so no extra bookkeeping is needed.
 * **Observation** (26): joint angles (6), joint velocities (6), button - tool (3),
   tool - obstacle (3), target - joint angle (6, the servo lag, which the delta scheme makes part
   of the state), the obstacle's direction of motion (1, +-1) and the cap's press depth as a
@@ -122,7 +124,7 @@ class JakaPressButton(Env):
         contact_weight: float = 10.0,
         press_bonus: float = 10.0,
         floor_collision: bool = True,
-        control: str = "joint",
+        control: str = "cartesian",
         cartesian_step: float = 0.01,
         ik_damping: float = 0.05,
         orientation_gain: float = 0.3,
@@ -385,7 +387,7 @@ def default_config() -> dict[str, Any]:
         "contact_weight": 10.0,  # penalty per arm-obstacle contact (original 10; continuous 40)
         "press_bonus": 10.0,  # bonus per step while the button is pressed
         "floor_collision": True,  # arm-floor contacts (off: the arm passes through the floor)
-        "control": "joint",  # joint: action = delta joint targets (6) | cartesian: tool motion (3)
+        "control": "cartesian",  # cartesian: tool motion (3, IK) | joint: delta joint targets (6)
         "cartesian_step": 0.01,  # cartesian: tool displacement (m) per step at |action| = 1
         "ik_damping": 0.05,  # cartesian: damping of the least-squares IK step
         "orientation_gain": 0.3,  # cartesian: weight (m/rad) of keeping the tool pointing down
