@@ -340,6 +340,7 @@ def test_signal_after_the_checkpoint_decision_still_checkpoints(tmp_path, monkey
         return update(self, n)
 
     monkeypatch.setattr(tqdm.tqdm, "update", update_and_signal)
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN when pytest runs as a background job
     d = tmp_path / "run"
     ov = [o for o in BASE if o != "logging.progress=false"] + [
         "logging.progress=true", "logging.checkpoint_every=1000", "total_steps=100000000",
@@ -348,7 +349,7 @@ def test_signal_after_the_checkpoint_decision_still_checkpoints(tmp_path, monkey
     assert (s["exit_code"], s["status"], s["epochs"], s["last_checkpoint"]) == (
         0, "interrupted", 2 * CHUNK, 2 * CHUNK)  # fmt: skip
     assert ckpt.checkpoint_steps(d) == [2 * CHUNK] and _epochs(d)[-1] == 2 * CHUNK
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+    assert signal.getsignal(signal.SIGINT) is before  # handlers restored
 
 
 def test_time_limit_stops_after_a_chunk_checkpointed_and_resumes(tmp_path, capsys):
