@@ -14,7 +14,8 @@ expert:
   dir: null            # where the expert is saved; null -> demos/<env>/expert_<algo>
   min_return: null     # warn when the expert's mean return is below this; null -> per-env default
   ppo_overrides: []    # extra experiments.run overrides for the PPO expert, e.g. ["ppo.num_envs=2048"]
-  sac:                 # Brax SAC hyperparameters (Brax's published MuJoCo-style settings)
+  sac:                 # Brax SAC hyperparameters (Brax's published MuJoCo-style settings); the
+                       # shipped hopper expert: reward_scaling=30 discounting=0.997 (BENCHMARKS.md)
     num_envs: 128
     batch_size: 512
     learning_rate: 6.0e-4
