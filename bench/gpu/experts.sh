@@ -11,7 +11,7 @@ source ${PRELUDE:-bench/gpu/prelude.sh}  # PRELUDE=/dev/null: a CPU dry run with
 T=${T:-380}
 JOBS=${JOBS:-${ENVS:-hopper-sac jaka}}
 COMMON='"logging.progress=false","logging.tensorboard=false","num_eval_envs=16","time_limit_s='$T'"'
-declare -A OV=(  # expert.ppo_overrides per job (besides COMMON); make_demos adds preset=massive
+declare -A OV=(  # expert.ppo_overrides per job, else per env (besides COMMON; make_demos adds preset=massive)
   [ant]='"epochs_per_chunk=10"'
   # Brax's published Humanoid PPO settings on the massive preset's networks
   [humanoid]='"epochs_per_chunk=5","ppo.num_envs=2048","ppo.unroll_length=160","ppo.update_epochs=8","ppo.reward_scaling=0.1","ppo.entropy_coef=0.001"'
@@ -19,7 +19,6 @@ declare -A OV=(  # expert.ppo_overrides per job (besides COMMON); make_demos add
   [hopper]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=32","ppo.num_minibatches=4"'
   [swimmer]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=32","ppo.num_minibatches=4","ppo.gamma=0.9999"'
   [jaka]='"epochs_per_chunk=10","ppo.num_envs=1024","ppo.unroll_length=64"'
-  [jaka-bonus]='"epochs_per_chunk=10","ppo.num_envs=1024","ppo.unroll_length=64"'
 )
 # extra make_demos arguments per job; a job named <env>-<suffix> runs env <env>
 declare -A ARGS=(
@@ -30,11 +29,11 @@ declare -A ARGS=(
   [hopper-sac]="expert.algo=sac expert.total_steps=${SAC_STEPS:-1000000} expert.sac.reward_scaling=30 expert.sac.discounting=0.997"
 )
 for j in $JOBS; do
-  e=${j%%-*}
+  e=${j%%-*}; ov=${OV[$j]:-${OV[$e]:-}}
   (
     mkdir -p /tmp/x/$j
     timeout $((T + 150)) python3 -m experiments.make_demos env=$e ${ARGS[$j]:-expert.total_steps=1000000000} \
-      "expert.ppo_overrides=[$COMMON${OV[$j]:+,${OV[$j]}}]" \
+      "expert.ppo_overrides=[$COMMON${ov:+,$ov}]" \
       out=/tmp/x/$j/expert.npz expert.dir=/tmp/x/$j/expert > /tmp/x/$j/make_demos.log 2>&1
     echo "[$j] make_demos exit $?" >> /tmp/x/$j/make_demos.log
     if [ "$e" = jaka ] && [ -d /tmp/x/$j/expert/policy ]; then

@@ -17,6 +17,10 @@ part() {  # part NAME SECONDS throughput.py-args...
     | tee $OUT/$name.log | grep -v -e '^\[bench\]' -e '^ *$'
   echo "=== $name exit $?"
 }
+robots_4096() {  # robots_4096 DEFAULT_SECONDS: inmoov/jaka raw and training at 4096 envs
+  part robots_4096 ${T_ROB:-$1} --env inmoov,jaka --num-envs 4096 --preset massive --repeats 2 \
+    --parts raw,ours
+}
 if [ "${STAGE:-1}" = 1 ]; then
   part ant ${T_ANT:-330} --env ant --preset brax --repeats 3 --parts raw,brax,ours,lfd
   part hopper_seeds ${T_HOP:-180} --env hopper --preset paper --repeats 3 --parts ours,seeds --seeds 5
@@ -25,15 +29,13 @@ elif [ "$STAGE" = 3 ]; then
   part hopper_seeds ${T_HOP:-320} --env hopper --preset paper --repeats 2 --parts ours,seeds --seeds 5
 elif [ "$STAGE" = 4 ]; then
   part humanoid_stages ${T_HUM:-300} --env humanoid --preset brax --repeats 3 --parts ours,lfd,stages
-  part robots_4096 ${T_ROB:-250} --env inmoov,jaka --num-envs 4096 --preset massive --repeats 2 \
-    --parts raw,ours
+  robots_4096 250
 elif [ "$STAGE" = 6 ]; then
   part ant_vs_brax ${T_ANT:-280} --env ant --preset brax --repeats 2 --parts brax,ours,lfd
   part hopper_seeds ${T_HOP:-250} --env hopper --preset paper --repeats 2 --parts ours,seeds --seeds 5
 elif [ "$STAGE" = 7 ]; then
   part humanoid_vs_brax ${T_HUM:-320} --env humanoid --preset brax --repeats 2 --parts brax,ours,lfd
-  part robots_4096 ${T_ROB:-200} --env inmoov,jaka --num-envs 4096 --preset massive --repeats 2 \
-    --parts raw,ours
+  robots_4096 200
 elif [ "$STAGE" = 5 ]; then
   part ant_highest ${T_ANT:-250} --env ant --preset brax --repeats 3 --parts raw,brax,ours \
     --matmul-precision highest
