@@ -28,8 +28,10 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
     """Collects ``length`` steps from the batched ``env`` (an ``envs.TrainingEnv``)."""
 
     def step(state: State, k):
-        action, raw, logp = networks.sample(policy_params, normalizer, state.obs, k)
-        nstate = env.step(state, action)
+        with jax.named_scope("policy"):
+            action, raw, logp = networks.sample(policy_params, normalizer, state.obs, k)
+        with jax.named_scope("env_step"):
+            nstate = env.step(state, action)
         trunc = nstate.info["truncation"]
         tr = Transition(
             obs=state.obs,
@@ -45,7 +47,8 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
         )
         return nstate, tr
 
-    env_state = env.refresh(env_state)  # fresh initial states for envs that end this epoch
+    with jax.named_scope("reset_pool"):
+        env_state = env.refresh(env_state)  # fresh initial states for envs that end this epoch
     return jax.lax.scan(step, env_state, jax.random.split(key, length))
 
 

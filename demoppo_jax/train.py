@@ -99,13 +99,18 @@ class Trainer:
     def epoch(self, ts: TrainingState, demos: lfd.DemoFrames | None = None):
         """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars)."""
         key, k_roll, k_lfd, k_sgd = jax.random.split(ts.key, 4)
-        env_state, traj = self.collect(ts, k_roll)
-        normalizer, batch, aux = self.prepare(ts, traj)
-        dp, metrics = self.demo_batch(ts, normalizer, batch, traj, aux, demos, k_lfd)
+        # named scopes tag the HLO ops of each stage (bench/profile.py sums GPU time by them)
+        with jax.named_scope("collect"):
+            env_state, traj = self.collect(ts, k_roll)
+        with jax.named_scope("prepare"):
+            normalizer, batch, aux = self.prepare(ts, traj)
+        with jax.named_scope("demo_batch"):
+            dp, metrics = self.demo_batch(ts, normalizer, batch, traj, aux, demos, k_lfd)
         log_std, values = aux["log_std"], aux["values"]
 
         # SGD: update_epochs passes x num_minibatches steps, policy steps masked after KL stop
-        (pp, vp, popt, vopt, stopped), sgd_metrics = self._sgd(ts, normalizer, batch, dp, k_sgd)
+        with jax.named_scope("sgd"):
+            (pp, vp, popt, vopt, stopped), sgd_metrics = self._sgd(ts, normalizer, batch, dp, k_sgd)
 
         # METRICS
         n_done = jnp.sum(traj.done)
@@ -207,9 +212,11 @@ class Trainer:
         def minibatch_step(carry, data):
             pp, vp, popt, vopt, stopped = carry
             mb, dp_mb = data
-            (_, pm), pg = jax.value_and_grad(p_loss, has_aux=True)(pp, normalizer, mb, dp_mb)
-            upd, new_popt = ptx.update(pg, popt, pp)
-            new_pp = optax.apply_updates(pp, upd)
+            with jax.named_scope("policy_grad"):
+                (_, pm), pg = jax.value_and_grad(p_loss, has_aux=True)(pp, normalizer, mb, dp_mb)
+            with jax.named_scope("policy_adam"):
+                upd, new_popt = ptx.update(pg, popt, pp)
+                new_pp = optax.apply_updates(pp, upd)
             if cfg.target_kl > 0:  # static: without early stopping no masking work is traced
                 stopped = stopped | (pm["train/approx_kl"] > kl_limit)
                 stop_now = stopped
@@ -219,9 +226,11 @@ class Trainer:
 
                 new_pp, new_popt = keep(pp, new_pp), keep(popt, new_popt)
             pp, popt = new_pp, new_popt
-            (_, vm), vg = jax.value_and_grad(v_loss, has_aux=True)(vp, normalizer, mb)
-            upd, vopt = vtx.update(vg, vopt, vp)
-            vp = optax.apply_updates(vp, upd)
+            with jax.named_scope("value_grad"):
+                (_, vm), vg = jax.value_and_grad(v_loss, has_aux=True)(vp, normalizer, mb)
+            with jax.named_scope("value_adam"):
+                upd, vopt = vtx.update(vg, vopt, vp)
+                vp = optax.apply_updates(vp, upd)
             return (pp, vp, popt, vopt, stopped), {**pm, **vm, "train/updated": 1.0 - stopped}
 
         def split(tree, k):
@@ -233,7 +242,8 @@ class Trainer:
 
         def one_pass(carry, k):
             kb, kd = jax.random.split(k)
-            data = (split(batch, kb), None if dp is None else split(dp, kd))
+            with jax.named_scope("shuffle"):
+                data = (split(batch, kb), None if dp is None else split(dp, kd))
             return jax.lax.scan(minibatch_step, carry, data)
 
         carry = (ts.policy_params, ts.value_params, ts.policy_opt_state, ts.value_opt_state,

@@ -84,7 +84,8 @@ class TrainingEnv:
                "episode_length")  # fmt: skip
         prev_done = state.done
         inner_info = {k: v for k, v in state.info.items() if k not in own}
-        nstate = jax.vmap(self.env.step)(state.replace(info=inner_info), action)
+        with jax.named_scope("physics"):
+            nstate = jax.vmap(self.env.step)(state.replace(info=inner_info), action)
         nstate = jax.tree.map(_strong, nstate)
         steps = state.info["steps"] + 1
         terminated = nstate.done.astype(jnp.float32)

@@ -18,12 +18,13 @@ declare -A OV=(  # expert.ppo_overrides per job, else per env (besides COMMON; m
   # the paper's Table 2 PPO with 8x the envs and 4 minibatches (sequential 1000-step rollouts)
   [hopper]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=32","ppo.num_minibatches=4"'
   [swimmer]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=32","ppo.num_minibatches=4","ppo.gamma=0.9999"'
-  [jaka]='"epochs_per_chunk=10","ppo.num_envs=1024","ppo.unroll_length=64"'
+  # the paper preset that reached 47 % pressed on the CPU (16 envs), with 64x the envs
+  [jaka]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=1024","ppo.unroll_length=250","ppo.num_minibatches=8","ppo.update_epochs=10"'
 )
 # extra make_demos arguments per job; a job named <env>-<suffix> runs env <env>
 declare -A ARGS=(
-  [jaka]="env.episode_length=500"
-  [jaka-bonus]="env.episode_length=500 ++env.overrides.press_bonus=50.0"
+  [jaka]="env.episode_length=250 expert.total_steps=1000000000"
+  [jaka-bonus]="env.episode_length=250 expert.total_steps=1000000000 ++env.overrides.press_bonus=50.0"
   # Brax's published SAC settings for Hopper (reward scale 30, discount 0.997)
   [probe_reach-sac]="expert.algo=sac expert.total_steps=${SAC_STEPS:-1000000}"
   [hopper-sac]="expert.algo=sac expert.total_steps=${SAC_STEPS:-1000000} expert.sac.reward_scaling=30 expert.sac.discounting=0.997"
@@ -37,7 +38,7 @@ for j in $JOBS; do
       out=/tmp/x/$j/expert.npz expert.dir=/tmp/x/$j/expert > /tmp/x/$j/make_demos.log 2>&1
     echo "[$j] make_demos exit $?" >> /tmp/x/$j/make_demos.log
     if [ "$e" = jaka ] && [ -d /tmp/x/$j/expert/policy ]; then
-      timeout 120 python3 bench/robot_distance.py /tmp/x/$j/expert/policy 16 >> /tmp/x/$j/make_demos.log 2>&1
+      timeout 120 python3 bench/robot_distance.py /tmp/x/$j/expert/policy 96 >> /tmp/x/$j/make_demos.log 2>&1
     fi
   ) &
 done

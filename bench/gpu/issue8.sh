@@ -7,6 +7,8 @@
 #            MuJoCo Playground's advice for MJX); stages 1-4 run at JAX's default precision
 #   STAGE=6: ant Brax / ours / ours+LfD (after the fused LfD pass and KL-stop removal) + hopper seeds
 #   STAGE=7: humanoid Brax / ours / ours+LfD + inmoov/jaka raw and training at 4096 envs
+#   STAGE=8: hopper 5 seeds vs 1 first (long compiles), then ant ours with XLA command buffers
+#            (CUDA graphs) for while loops too vs the default flags, in separate processes
 # Each part has its own time limit; throughput.py rewrites its JSON after every finished workload.
 source bench/gpu/prelude.sh
 set -o pipefail
@@ -36,6 +38,11 @@ elif [ "$STAGE" = 6 ]; then
 elif [ "$STAGE" = 7 ]; then
   part humanoid_vs_brax ${T_HUM:-320} --env humanoid --preset brax --repeats 2 --parts brax,ours,lfd
   robots_4096 200
+elif [ "$STAGE" = 8 ]; then
+  part hopper_seeds ${T_HOP:-240} --env hopper --preset paper --repeats 2 --parts ours,seeds --seeds 5
+  part ant_default ${T_ANT:-100} --env ant --preset brax --repeats 3 --parts ours
+  XLA_FLAGS="--xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL" \
+    part ant_cmdbuf_while ${T_ANT:-100} --env ant --preset brax --repeats 3 --parts ours
 elif [ "$STAGE" = 5 ]; then
   part ant_highest ${T_ANT:-250} --env ant --preset brax --repeats 3 --parts raw,brax,ours \
     --matmul-precision highest

@@ -1,0 +1,193 @@
+"""Where one training chunk spends its device time: a JAX profiler trace summed by stage.
+
+Compiles our trainer's chunk (the same shapes as ``bench/throughput.py``), warms it up, traces
+``--calls`` calls with ``jax.profiler`` (Perfetto JSON), and maps every device kernel to the
+``jax.named_scope`` of the trainer stage that emitted it (collect / prepare / demo_batch / sgd
+and their parts: policy, env_step, physics, reset_pool, policy_grad, policy_adam, value_grad,
+value_adam, shuffle) through the compiled HLO's ``op_name`` metadata. Prints a table of kernel
+counts and device milliseconds per stage, and the device's busy vs idle share of the wall time
+(idle = launch gaps and host round-trips, e.g. while-loop predicates).
+
+    python bench/profile.py --env ant --preset brax --out /tmp/prof            # GPU
+    python bench/profile.py --env hopper --preset tiny --out /tmp/prof         # CPU smoke
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import gzip
+import json
+import re
+import sys
+import time
+from pathlib import Path
+
+import jax
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import throughput as tp  # noqa: E402
+
+# innermost-last: a kernel is charged to its outermost stage and its innermost known part
+STAGES = ("collect", "prepare", "demo_batch", "sgd")
+PARTS = ("reset_pool", "policy", "physics", "env_step", "shuffle", "policy_grad",
+         "policy_adam", "value_grad", "value_adam")  # fmt: skip
+_INSTR = re.compile(r"^\s*(?:ROOT\s+)?%?([\w.\-]+)\s*=.*?op_name=\"([^\"]*)\"")
+
+
+def op_names(hlo_text: str) -> dict[str, str]:
+    """HLO instruction name -> its ``op_name`` metadata (the traced jax scope path)."""
+    out = {}
+    for line in hlo_text.splitlines():
+        m = _INSTR.match(line)
+        if m:
+            out[m.group(1)] = m.group(2)
+    return out
+
+
+def classify(op_name: str) -> tuple[str, str]:
+    comps = op_name.split("/")
+    stage = next((c for c in comps if c in STAGES), "other")
+    part = next((c for c in reversed(comps) if c in PARTS), "-")
+    return stage, part
+
+
+def _device_events(trace: dict) -> list[dict]:
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    names = {e["pid"]: e["args"].get("name", "") for e in events
+             if e.get("ph") == "M" and e.get("name") == "process_name"}  # fmt: skip
+    dev = {p for p, n in names.items() if "GPU" in n or "TPU" in n}
+    xs = [e for e in events if e.get("ph") == "X" and "dur" in e]
+    if dev:
+        return [e for e in xs if e["pid"] in dev]
+    return [e for e in xs if (e.get("args") or {}).get("hlo_op")]  # CPU: thunk events
+
+
+def _busy(intervals: list[tuple[float, float]]) -> float:
+    total, end = 0.0, -1e300
+    for a, b in sorted(intervals):
+        if b <= end:
+            continue
+        total += b - max(a, end)
+        end = b
+    return total
+
+
+def summarize(trace: dict, names: dict[str, str], wall_s: float, calls: int) -> dict:
+    evs = _device_events(trace)
+    by = collections.defaultdict(lambda: [0, 0.0])
+    memcpy = [0, 0.0]
+    intervals = []
+    for e in evs:
+        nm, args = e.get("name", ""), e.get("args") or {}
+        if nm.startswith("end: "):
+            continue
+        hlo = args.get("hlo_op", "")
+        intervals.append((e["ts"], e["ts"] + e["dur"]))
+        if "memcpy" in nm.lower() or "Memcpy" in nm:
+            memcpy[0] += 1
+            memcpy[1] += e["dur"]
+            continue
+        if not hlo:
+            continue
+        key = classify(names.get(hlo, ""))
+        by[key][0] += 1
+        by[key][1] += e["dur"]
+    busy_us = _busy(intervals)
+    span_us = (max(b for _, b in intervals) - min(a for a, _ in intervals)) if intervals else 0.0
+    rows = [{"stage": s, "part": p, "kernels": n // calls, "device_ms": t / 1e3 / calls}
+            for (s, p), (n, t) in sorted(by.items(), key=lambda kv: -kv[1][1])]  # fmt: skip
+    return {
+        "calls": calls,
+        "wall_ms_per_call": wall_s * 1e3 / calls,
+        "device_span_ms_per_call": span_us / 1e3 / calls,
+        "device_busy_ms_per_call": busy_us / 1e3 / calls,
+        "memcpy": {"count": memcpy[0] // calls, "ms": memcpy[1] / 1e3 / calls},
+        "rows": rows,
+    }
+
+
+def format_summary(s: dict, title: str) -> str:
+    lines = [f"## {title}",
+             f"wall {s['wall_ms_per_call']:.1f} ms/call; device busy "
+             f"{s['device_busy_ms_per_call']:.1f} ms ({s['device_busy_ms_per_call'] / max(s['wall_ms_per_call'], 1e-9):.0%}); "  # noqa: E501
+             f"memcpy {s['memcpy']['count']} x, {s['memcpy']['ms']:.2f} ms",
+             "| stage | part | kernels/call | device ms/call |", "|---|---|---|---|"]  # fmt: skip
+    for r in s["rows"]:
+        lines.append(f"| {r['stage']} | {r['part']} | {r['kernels']} | {r['device_ms']:.2f} |")
+    return "\n".join(lines)
+
+
+def profile(config, demos, out: Path, calls: int, title: str) -> dict:
+    from demoppo_jax.train import make_train
+
+    trainer = make_train(config, demos=demos)
+    state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
+    d = trainer.demos
+    t0 = time.perf_counter()
+    compiled = trainer.chunk.lower(state, d).compile()
+    compile_s = time.perf_counter() - t0
+    names = op_names(compiled.as_text())
+    for _ in range(2):  # first call + warm-up
+        state, _ = compiled(state, d)
+    jax.block_until_ready(state)
+    tdir = out / title.replace(" ", "_")
+    jax.profiler.start_trace(str(tdir), create_perfetto_trace=True)
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        state, _ = compiled(state, d)
+    jax.block_until_ready(state)
+    wall = time.perf_counter() - t0
+    jax.profiler.stop_trace()
+    path = next(tdir.rglob("perfetto_trace.json.gz"))
+    with gzip.open(path, "rt") as f:
+        trace = json.load(f)
+    s = summarize(trace, names, wall, calls)
+    s.update(title=title, compile_s=compile_s, epochs_per_call=config.chunk_epochs,
+             trace=str(path), hlo_ops=len(names))  # fmt: skip
+    return s
+
+
+def main(argv=None) -> list[dict]:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--env", default="ant")
+    p.add_argument("--preset", default="tiny", choices=["tiny", "paper", "massive", "brax"])
+    p.add_argument("--num-envs", type=int, default=None)
+    p.add_argument("--lfd-ratio", type=float, default=0.0, help="also profile LfD at this ratio")
+    p.add_argument("--calls", type=int, default=1, help="traced chunk calls")
+    p.add_argument("--chunk-epochs", type=int, default=1, help="epochs per traced chunk")
+    p.add_argument("--ppo", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--out", default="/tmp/demoppo_profile")
+    p.add_argument("--json", default=None)
+    args = p.parse_args(argv)
+    overrides = tp._ppo_overrides(p, args.ppo)
+    env, note = tp.resolve_env(args.env)
+    if env is None:
+        p.error(note)
+    shape = tp.preset_shape(args.preset, args.env)
+    if args.num_envs:
+        shape = shape.with_num_envs(args.num_envs)
+    shape.check()
+    import dataclasses
+
+    shape = dataclasses.replace(shape, chunk_epochs=args.chunk_epochs)
+    ep_len = int(env.episode_length)
+    out = Path(args.out)
+    results = []
+    todo = [(0.0, None, "ours")]
+    if args.lfd_ratio > 0:
+        demos, _ = tp.load_demos(None, args.env, env.observation_size, env.action_size, 20_000)
+        todo.append((args.lfd_ratio, demos, f"ours lfd {args.lfd_ratio:g}"))
+    for ratio, demos, label in todo:
+        cfg = tp.make_config(args.env, shape, ep_len, ratio=ratio, ppo_overrides=overrides)
+        title = f"{args.env} {label} {args.preset} n={shape.num_envs}"
+        s = profile(cfg, demos, out, args.calls, title)
+        print(format_summary(s, title), flush=True)
+        results.append(s)
+        if args.json:
+            Path(args.json).write_text(json.dumps(results, indent=1))
+    return results
+
+
+if __name__ == "__main__":
+    main()
