@@ -7,11 +7,15 @@
 #            MuJoCo Playground's advice for MJX); stages 1-4 run at JAX's default precision
 #   STAGE=6: ant Brax / ours / ours+LfD (after the fused LfD pass and KL-stop removal) + hopper seeds
 #   STAGE=7: humanoid Brax / ours / ours+LfD + inmoov/jaka raw and training at 4096 envs
-#   STAGE=8: hopper 5 seeds vs 1 first (long compiles), then ant ours with XLA command buffers
-#            (CUDA graphs) for while loops too vs the default flags, in separate processes
+#   STAGE=8: hopper 5 seeds vs 1 first (long compiles), then ant Brax / ours with the default
+#            XLA flags and with command buffers (CUDA graphs) for while loops too, in separate
+#            processes (launch overhead: 128 SGD steps and 80 env steps per epoch are loops)
+#   STAGE=9: bench/profile.py on ant and humanoid (device ms and kernels per trainer stage), then
+#            humanoid Brax / ours / ours+LfD
 # Each part has its own time limit; throughput.py rewrites its JSON after every finished workload.
 source bench/gpu/prelude.sh
 set -o pipefail
+CMDBUF_WHILE="--xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL"
 part() {  # part NAME SECONDS throughput.py-args...
   local name=$1 t=$2; shift 2
   echo "=== $name (limit ${t}s): $*"
@@ -40,9 +44,15 @@ elif [ "$STAGE" = 7 ]; then
   robots_4096 200
 elif [ "$STAGE" = 8 ]; then
   part hopper_seeds ${T_HOP:-240} --env hopper --preset paper --repeats 2 --parts ours,seeds --seeds 5
-  part ant_default ${T_ANT:-100} --env ant --preset brax --repeats 3 --parts ours
-  XLA_FLAGS="--xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL" \
-    part ant_cmdbuf_while ${T_ANT:-100} --env ant --preset brax --repeats 3 --parts ours
+  part ant_default ${T_ANT:-140} --env ant --preset brax --repeats 2 --parts brax,ours
+  XLA_FLAGS="$CMDBUF_WHILE" part ant_cmdbuf_while ${T_ANT:-140} --env ant --preset brax --repeats 2 \
+    --parts brax,ours
+elif [ "$STAGE" = 9 ]; then
+  for e in ant humanoid; do
+    timeout ${T_PROF:-150} python3 bench/profile.py --env $e --preset brax --lfd-ratio 0.2 \
+      --out /tmp/prof --json $OUT/profile_$e.json 2>&1 | grep -v -i -e warp -e warn
+  done
+  part humanoid_vs_brax ${T_HUM:-270} --env humanoid --preset brax --repeats 2 --parts brax,ours,lfd
 elif [ "$STAGE" = 5 ]; then
   part ant_highest ${T_ANT:-250} --env ant --preset brax --repeats 3 --parts raw,brax,ours \
     --matmul-precision highest

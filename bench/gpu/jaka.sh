@@ -1,0 +1,27 @@
+# Issue 5: JAKA press-the-button PPO runs on one GPU, side by side, each T seconds of training
+# (time_limit_s: a checkpointed stop), then the exported policy and bench/robot_distance.py over
+# 96 deterministic episodes. $OUT/<job>.tgz: log (with the robot_distance table), metrics.csv,
+# learning curve, configs, exported policy/.
+#   usage: T=130 JOBS="jaka jaka-bonus" bash bench/gpu/jaka.sh
+source ${PRELUDE:-bench/gpu/prelude.sh}
+T=${T:-130}
+JOBS=${JOBS:-jaka jaka-bonus}
+declare -A EXTRA=([jaka]="" [jaka-bonus]="++env.overrides.press_bonus=50.0")
+# the paper preset that reached 47 % pressed on the CPU (16 envs), with 64x the envs
+COMMON="env=jaka env.episode_length=250 preset=paper ppo.num_envs=1024 ppo.unroll_length=250
+  ppo.num_minibatches=8 ppo.update_epochs=10 total_steps=1000000000 epochs_per_chunk=10
+  logging.progress=false logging.tensorboard=false num_eval_envs=16"
+mkdir -p /tmp/r
+one() {
+  local j=$1 d=/tmp/r/$1
+  timeout $((T + 90)) python3 -m experiments.run $COMMON ${EXTRA[$j]} time_limit_s=$T \
+    logging.run_dir=$d > /tmp/r/$j.log 2>&1
+  python3 -c "from demoppo_jax import checkpoint as c; c.export_policy('$d', '$d/policy')" \
+    >> /tmp/r/$j.log 2>&1
+  timeout 90 python3 bench/robot_distance.py $d/policy 96 >> /tmp/r/$j.log 2>&1
+  tar czf $OUT/$j.tgz -C /tmp/r $j.log $(cd /tmp/r && ls -d $j/metrics.csv $j/learning_curve.png \
+    $j/summary.json $j/train_config.json $j/config.yaml $j/policy 2>/dev/null)
+}
+for j in $JOBS; do one $j & done
+wait
+for j in $JOBS; do echo "=== $j"; grep -v -i -e warp -e warn -e "^ *$" /tmp/r/$j.log | tail -12; done
