@@ -42,6 +42,7 @@ import importlib
 import importlib.metadata
 import json
 import math
+import os
 import shlex
 import statistics
 import sys
@@ -975,6 +976,7 @@ def _result(argv, args, dev, rows, t_all) -> dict:
         "versions": _versions(),
         "preset": args.preset,
         "matmul_precision": args.matmul_precision or "jax default",
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),  # e.g. command-buffer experiments
         "options": {k: v for k, v in vars(args).items()},
         "total_s": time.perf_counter() - t_all,
         "results": rows,
