@@ -2,14 +2,16 @@
 # (time_limit_s: a checkpointed stop), then the exported policy and bench/robot_distance.py over
 # 96 deterministic episodes. $OUT/<job>.tgz: log (with the robot_distance table), metrics.csv,
 # learning curve, configs, exported policy/.
-#   usage: T=130 JOBS="jaka jaka-bonus" bash bench/gpu/jaka.sh
+#   usage: T=130 [U=64 MB=4] JOBS="jaka jaka-bonus" bash bench/gpu/jaka.sh
 source ${PRELUDE:-bench/gpu/prelude.sh}
 T=${T:-130}
+U=${U:-250}  # steps per env per epoch (short runs: 64, for more PPO epochs in T)
+MB=${MB:-8}
 JOBS=${JOBS:-jaka jaka-bonus}
 declare -A EXTRA=([jaka]="" [jaka-bonus]="++env.overrides.press_bonus=50.0")
 # the paper preset that reached 47 % pressed on the CPU (16 envs), with 64x the envs
-COMMON="env=jaka env.episode_length=250 preset=paper ppo.num_envs=1024 ppo.unroll_length=250
-  ppo.num_minibatches=8 ppo.update_epochs=10 total_steps=1000000000 epochs_per_chunk=10
+COMMON="env=jaka env.episode_length=250 preset=paper ppo.num_envs=1024 ppo.unroll_length=$U
+  ppo.num_minibatches=$MB ppo.update_epochs=10 total_steps=1000000000 epochs_per_chunk=10
   logging.progress=false logging.tensorboard=false num_eval_envs=16"
 mkdir -p /tmp/r
 one() {
