@@ -3,7 +3,10 @@
 inmoov: fingertip-tomato distance after the first step vs at the end (and within 0.1 m);
 jaka: tool-button distance, fraction of episodes that pressed the button, obstacle contacts.
 
-python bench/robot_distance.py <run dir or exported policy dir> [episodes]
+python bench/robot_distance.py <run dir or exported policy dir> [episodes] [--per-episode]
+
+``--per-episode`` (jaka): one line per episode, sorted by button x: pressed, closest distance,
+final button - tool, closest obstacle distance, joint targets at their limits, final joints.
 """
 
 import sys
@@ -13,11 +16,13 @@ import numpy as np
 
 from demoppo_jax import checkpoint as ckpt
 
-policy, trainer, _ = ckpt.load_policy(sys.argv[1])
+args = [a for a in sys.argv[1:] if not a.startswith("--")]
+per_episode = "--per-episode" in sys.argv[1:]
+policy, trainer, _ = ckpt.load_policy(args[0])
 env = trainer.env.unwrapped
-N, T = (int(sys.argv[2]) if len(sys.argv) > 2 else 8), trainer.env.episode_length
+N, T = (int(args[1]) if len(args) > 1 else 8), trainer.env.episode_length
 name = trainer.config.env
-KEYS = {"inmoov": ("reward_distance",), "jaka": ("dist", "pressed", "contacts")}
+KEYS = {"inmoov": ("reward_distance",), "jaka": ("dist", "pressed", "contacts", "obstacle_dist")}
 if name not in KEYS:
     sys.exit(f"robot_distance: env {name!r} is not a robot; valid: {', '.join(KEYS)}")
 
@@ -30,10 +35,11 @@ def roll(key):
         s = jax.vmap(env.step)(s, policy(s.obs))
         return s, {k: s.metrics[k] for k in KEYS[name]}
 
-    return jax.lax.scan(f, s, None, length=T)[1]
+    s, m = jax.lax.scan(f, s, None, length=T)
+    return m, s
 
 
-m = jax.device_get(roll(jax.random.PRNGKey(7)))  # each [T, N]
+m, last = jax.device_get(roll(jax.random.PRNGKey(7)))  # metrics each [T, N]
 ds = np.asarray(-m["reward_distance"] if name == "inmoov" else m["dist"])
 what = "fingertip-tomato" if name == "inmoov" else "tool-button"
 print(f"{name}: {N} episodes of {T} steps")
@@ -48,3 +54,18 @@ if name == "jaka":
           f"{pressed.mean():.0%}")  # fmt: skip
     print(f"arm-obstacle contacts: {(contacts.max(0) > 0).mean():.0%} of episodes touched; "
           f"{contacts.sum(0).mean():.1f} contact-steps per episode")  # fmt: skip
+
+if name == "jaka" and per_episode:
+    button = np.asarray(last.info["button_pos"])
+    data = last.pipeline_state
+    sites = np.asarray(data.site_xpos)
+    rel = sites[:, env._button_site] - sites[:, env._tool_site]  # button top - tool tip
+    ctrl, q = np.asarray(data.ctrl), np.asarray(data.qpos)[:, env._arm_qadr]
+    lo, hi = np.asarray(env._ctrl_lo), np.asarray(env._ctrl_hi)
+    for i in np.argsort(button[:, 0]):
+        at_limit = np.where((ctrl[i] <= lo + 1e-3) | (ctrl[i] >= hi - 1e-3))[0].tolist()
+        hit = int(pressed[:, i].max())
+        print(f"button ({button[i, 0]:+.2f}, {button[i, 1]:+.2f}) pressed={hit} "
+              f"closest={ds[:, i].min():.3f} end button-tool=({rel[i, 0]:+.3f}, {rel[i, 1]:+.3f}, "
+              f"{rel[i, 2]:+.3f}) obstacle closest={m['obstacle_dist'][:, i].min():.2f} "
+              f"targets at limits={at_limit} q={np.round(q[i], 2).tolist()}")  # fmt: skip
