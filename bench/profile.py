@@ -53,14 +53,24 @@ def classify(op_name: str) -> tuple[str, str]:
 
 
 def _device_events(trace: dict) -> list[dict]:
+    """Kernel and memcpy events of the device's stream lines (GPU/TPU); on a CPU, the thunks.
+
+    A device's trace also has summary lines ("XLA Modules", "XLA Ops", "Steps") whose events
+    span or repeat the kernels; only its "Stream" lines are kept when it has any.
+    """
     events = trace["traceEvents"] if isinstance(trace, dict) else trace
-    names = {e["pid"]: e["args"].get("name", "") for e in events
-             if e.get("ph") == "M" and e.get("name") == "process_name"}  # fmt: skip
-    dev = {p for p, n in names.items() if "GPU" in n or "TPU" in n}
+    meta = [e for e in events if e.get("ph") == "M"]
+    procs = {e["pid"]: e["args"].get("name", "") for e in meta if e.get("name") == "process_name"}
+    threads = {(e["pid"], e.get("tid")): e["args"].get("name", "") for e in meta
+               if e.get("name") == "thread_name"}  # fmt: skip
+    dev = {p for p, n in procs.items() if "GPU" in n or "TPU" in n}
     xs = [e for e in events if e.get("ph") == "X" and "dur" in e]
-    if dev:
-        return [e for e in xs if e["pid"] in dev]
-    return [e for e in xs if (e.get("args") or {}).get("hlo_op")]  # CPU: thunk events
+    if not dev:
+        return [e for e in xs if (e.get("args") or {}).get("hlo_op")]  # CPU: thunk events
+    streams = {k for k, n in threads.items() if k[0] in dev and "stream" in n.lower()}
+    if streams:
+        return [e for e in xs if (e["pid"], e.get("tid")) in streams]
+    return [e for e in xs if e["pid"] in dev]
 
 
 def _busy(intervals: list[tuple[float, float]]) -> float:

@@ -41,18 +41,26 @@ def test_op_names_and_classify():
 
 def test_summarize_hand_computed():
     prof = _load()
+
+    def ev(pid, tid, ts, dur, name, hlo=None):
+        return {"ph": "X", "pid": pid, "tid": tid, "ts": ts, "dur": dur, "name": name,
+                "args": {"hlo_op": hlo} if hlo else {}}  # fmt: skip
+
+    def meta(kind, pid, name, tid=None):
+        return {"ph": "M", "name": kind, "pid": pid, "tid": tid, "args": {"name": name}}
+
     trace = {"traceEvents": [
-        {"ph": "M", "name": "process_name", "pid": 1, "args": {"name": "/device:GPU:0"}},
-        {"ph": "M", "name": "process_name", "pid": 2, "args": {"name": "/host:CPU"}},
-        {"ph": "X", "pid": 1, "ts": 0.0, "dur": 10.0, "name": "k1", "args": {"hlo_op": "f1"}},
-        {"ph": "X", "pid": 1, "ts": 5.0, "dur": 10.0, "name": "k2", "args": {"hlo_op": "f2"}},
-        {"ph": "X", "pid": 1, "ts": 20.0, "dur": 5.0, "name": "k3", "args": {"hlo_op": "f3"}},
-        {"ph": "X", "pid": 1, "ts": 30.0, "dur": 1.0, "name": "MemcpyDtoH", "args": {}},
-        {"ph": "X", "pid": 2, "ts": 0.0, "dur": 99.0, "name": "host", "args": {"hlo_op": "f1"}},
+        meta("process_name", 1, "/device:GPU:0"), meta("process_name", 2, "/host:CPU"),
+        meta("thread_name", 1, "Stream #7", 7), meta("thread_name", 1, "XLA Modules", 9),
+        ev(1, 9, 0.0, 31.0, "jit_f"),  # module summary line: not a kernel
+        ev(1, 7, 0.0, 10.0, "k1", "f1"), ev(1, 7, 5.0, 10.0, "k2", "f2"),
+        ev(1, 7, 20.0, 5.0, "k3", "f3"), ev(1, 7, 30.0, 1.0, "MemcpyDtoH"),
+        ev(2, 1, 0.0, 99.0, "host", "f1"),
     ]}  # fmt: skip
     names = {"f1": "jit/collect/env_step/physics/x", "f2": "jit/sgd/value_grad/y"}
     s = prof.summarize(trace, names, wall_s=100e-6, calls=1)
-    # busy = union of [0,15], [20,25], [30,31] = 21 us; span 31 us; host events ignored
+    # busy = union of [0,15], [20,25], [30,31] = 21 us; span 31 us; host events and the
+    # module-summary line ignored
     assert s["device_busy_ms_per_call"] == pytest.approx(21e-3)
     assert s["device_span_ms_per_call"] == pytest.approx(31e-3)
     assert s["memcpy"] == {"count": 1, "ms": pytest.approx(1e-3)}
