@@ -1,7 +1,8 @@
 """Task statistics of a trained robot policy (deterministic, 8 episodes, randomised targets).
 
 inmoov: fingertip-tomato distance after the first step vs at the end (and within 0.1 m);
-jaka: tool-button distance, fraction of episodes that pressed the button, obstacle contacts.
+jaka: tool-button distance, fraction of episodes that pressed the button, obstacle contacts, and
+the press rate split by whether the obstacle starts out moving towards the button.
 
 python bench/robot_distance.py <run dir or exported policy dir> [episodes] [--per-episode]
 
@@ -29,17 +30,17 @@ if name not in KEYS:
 
 @jax.jit
 def roll(key):
-    s = jax.vmap(env.reset)(jax.random.split(key, N))
+    s0 = jax.vmap(env.reset)(jax.random.split(key, N))
 
     def f(s, _):
         s = jax.vmap(env.step)(s, policy(s.obs))
         return s, {k: s.metrics[k] for k in KEYS[name]}
 
-    s, m = jax.lax.scan(f, s, None, length=T)
-    return m, s
+    s, m = jax.lax.scan(f, s0, None, length=T)
+    return m, s0, s
 
 
-m, last = jax.device_get(roll(jax.random.PRNGKey(7)))  # metrics each [T, N]
+m, first, last = jax.device_get(roll(jax.random.PRNGKey(7)))  # metrics each [T, N]
 ds = np.asarray(-m["reward_distance"] if name == "inmoov" else m["dist"])
 what = "fingertip-tomato" if name == "inmoov" else "tool-button"
 print(f"{name}: {N} episodes of {T} steps")
@@ -54,6 +55,14 @@ if name == "jaka":
           f"{pressed.mean():.0%}")  # fmt: skip
     print(f"arm-obstacle contacts: {(contacts.max(0) > 0).mean():.0%} of episodes touched; "
           f"{contacts.sum(0).mean():.1f} contact-steps per episode")  # fmt: skip
+    # does the obstacle start out moving towards the button (it then sweeps across it)?
+    button_x = np.asarray(first.info["button_pos"])[:, 0]
+    obstacle_x = np.asarray(first.pipeline_state.mocap_pos)[:, env._obst_mocap, 0]
+    toward = np.sign(button_x - obstacle_x) == np.asarray(first.info["obstacle_dir"])
+    hit = pressed.max(0) > 0
+    for label, sel in (("towards", toward), ("away from", ~toward)):
+        rate = f"{hit[sel].mean():.0%}" if sel.any() else "-"
+        print(f"obstacle moving {label} the button: {sel.sum()} episodes, pressed in {rate}")
 
 if name == "jaka" and per_episode:
     button = np.asarray(last.info["button_pos"])
@@ -64,8 +73,8 @@ if name == "jaka" and per_episode:
     lo, hi = np.asarray(env._ctrl_lo), np.asarray(env._ctrl_hi)
     for i in np.argsort(button[:, 0]):
         at_limit = np.where((ctrl[i] <= lo + 1e-3) | (ctrl[i] >= hi - 1e-3))[0].tolist()
-        hit = int(pressed[:, i].max())
-        print(f"button ({button[i, 0]:+.2f}, {button[i, 1]:+.2f}) pressed={hit} "
+        print(f"button ({button[i, 0]:+.2f}, {button[i, 1]:+.2f}) pressed={int(hit[i])} "
+              f"obstacle x0={obstacle_x[i]:+.2f} {'towards' if toward[i] else 'away'} "
               f"closest={ds[:, i].min():.3f} end button-tool=({rel[i, 0]:+.3f}, {rel[i, 1]:+.3f}, "
               f"{rel[i, 2]:+.3f}) obstacle closest={m['obstacle_dist'][:, i].min():.2f} "
               f"targets at limits={at_limit} q={np.round(q[i], 2).tolist()}")  # fmt: skip
