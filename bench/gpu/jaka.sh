@@ -2,21 +2,25 @@
 # (time_limit_s: a checkpointed stop), then the exported policy and bench/robot_distance.py over
 # 96 deterministic episodes. $OUT/<job>.tgz: log (with the robot_distance table), metrics.csv,
 # learning curve, configs, exported policy/.
-#   usage: T=130 [U=64 MB=4] JOBS="jaka jaka-bonus" bash bench/gpu/jaka.sh
+#   usage: T=130 [U=64 MB=4] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh  (also: jaka-bonus)
 source ${PRELUDE:-bench/gpu/prelude.sh}
 T=${T:-130}
 U=${U:-250}  # steps per env per epoch (short runs: 64, for more PPO epochs in T)
 MB=${MB:-8}
-JOBS=${JOBS:-jaka jaka-bonus}
-declare -A EXTRA=([jaka]="" [jaka-bonus]="++env.overrides.press_bonus=50.0")
+JOBS=${JOBS:-jaka jaka-long}
+# per job: episode length and extra overrides. jaka-long: 500-step episodes, so the button is free
+# again after the obstacle's sweep (the 250-step policy never presses when the obstacle comes)
+declare -A EP=([jaka]=250 [jaka-long]=500 [jaka-bonus]=250)
+declare -A EXTRA=([jaka]="" [jaka-long]="" [jaka-bonus]="++env.overrides.press_bonus=50.0")
 # the paper preset that reached 47 % pressed on the CPU (16 envs), with 64x the envs
-COMMON="env=jaka env.episode_length=250 preset=paper ppo.num_envs=1024 ppo.unroll_length=$U
+COMMON="env=jaka preset=paper ppo.num_envs=1024 ppo.unroll_length=$U
   ppo.num_minibatches=$MB ppo.update_epochs=10 total_steps=1000000000 epochs_per_chunk=10
   logging.progress=false logging.tensorboard=false num_eval_envs=16"
 mkdir -p /tmp/r
 one() {
   local j=$1 d=/tmp/r/$1
-  timeout $((T + 90)) python3 -m experiments.run $COMMON ${EXTRA[$j]} time_limit_s=$T \
+  timeout $((T + 90)) python3 -m experiments.run $COMMON env.episode_length=${EP[$j]} ${EXTRA[$j]} \
+    time_limit_s=$T \
     logging.run_dir=$d > /tmp/r/$j.log 2>&1
   python3 -c "from demoppo_jax import checkpoint as c; c.export_policy('$d', '$d/policy')" \
     >> /tmp/r/$j.log 2>&1
