@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import gzip
 import json
 import re
@@ -178,8 +179,6 @@ def main(argv=None) -> list[dict]:
     if args.num_envs:
         shape = shape.with_num_envs(args.num_envs)
     shape.check()
-    import dataclasses
-
     shape = dataclasses.replace(shape, chunk_epochs=args.chunk_epochs)
     ep_len = int(env.episode_length)
     out = Path(args.out)
