@@ -95,7 +95,7 @@ def summarize(trace: dict, names: dict[str, str], wall_s: float, calls: int) -> 
             continue
         hlo = args.get("hlo_op", "")
         intervals.append((e["ts"], e["ts"] + e["dur"]))
-        if "memcpy" in nm.lower() or "Memcpy" in nm:
+        if "memcpy" in nm.lower():
             memcpy[0] += 1
             memcpy[1] += e["dur"]
             continue
@@ -119,9 +119,9 @@ def summarize(trace: dict, names: dict[str, str], wall_s: float, calls: int) -> 
 
 
 def format_summary(s: dict, title: str) -> str:
+    busy, wall = s["device_busy_ms_per_call"], s["wall_ms_per_call"]
     lines = [f"## {title}",
-             f"wall {s['wall_ms_per_call']:.1f} ms/call; device busy "
-             f"{s['device_busy_ms_per_call']:.1f} ms ({s['device_busy_ms_per_call'] / max(s['wall_ms_per_call'], 1e-9):.0%}); "  # noqa: E501
+             f"wall {wall:.1f} ms/call; device busy {busy:.1f} ms ({busy / max(wall, 1e-9):.0%}); "
              f"memcpy {s['memcpy']['count']} x, {s['memcpy']['ms']:.2f} ms",
              "| stage | part | kernels/call | device ms/call |", "|---|---|---|---|"]  # fmt: skip
     for r in s["rows"]:
