@@ -18,7 +18,10 @@ import numpy as np
 from demoppo_jax import checkpoint as ckpt
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
-per_episode = "--per-episode" in sys.argv[1:]
+flags = [a for a in sys.argv[1:] if a.startswith("--")]
+if not args or set(flags) - {"--per-episode"}:
+    sys.exit(f"usage: {__doc__.split(chr(10) * 2)[2].strip()} (got {sys.argv[1:]})")
+per_episode = "--per-episode" in flags
 policy, trainer, _ = ckpt.load_policy(args[0])
 env = trainer.env.unwrapped
 N, T = (int(args[1]) if len(args) > 1 else 8), trainer.env.episode_length
