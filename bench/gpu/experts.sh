@@ -1,15 +1,15 @@
-# Issue 3 (+ issue 5's JAKA run) in ONE device call: experts for JOBS trained side by side on the
+# Issue 3 in ONE device call: experts for JOBS trained side by side on the
 # one GPU, each for at most T seconds of wall clock (PPO: time_limit_s, a checkpointed stop; SAC:
 # a step budget), then 100 deterministic episodes recorded there. Per job, $OUT/<job>.tgz holds
 # the exported policy (PPO: policy/ = policy.msgpack + policy.json; SAC: params.pkl + expert.json;
 # re-record anywhere with expert.checkpoint=...), learning curve, metrics, the make_demos log and,
 # when small, the dataset.
-#   usage: T=380 JOBS="hopper-sac jaka" bash bench/gpu/experts.sh
+#   usage: T=380 JOBS="hopper-sac ant" bash bench/gpu/experts.sh   (JAKA training: bench/gpu/jaka.sh)
 # Jobs share the GPU by time-slicing: throughput-bound ones (ant, humanoid: done, session 3) starve
 # latency-bound ones (hopper's 1000-step sequential rollouts, SAC) - run at most two at once.
 source ${PRELUDE:-bench/gpu/prelude.sh}  # PRELUDE=/dev/null: a CPU dry run with the venv
 T=${T:-380}
-JOBS=${JOBS:-${ENVS:-hopper-sac jaka}}
+JOBS=${JOBS:-${ENVS:-hopper-sac ant}}
 COMMON='"logging.progress=false","logging.tensorboard=false","num_eval_envs=16","time_limit_s='$T'"'
 declare -A OV=(  # expert.ppo_overrides per job, else per env (besides COMMON; make_demos adds preset=massive)
   [ant]='"epochs_per_chunk=10"'
@@ -18,13 +18,9 @@ declare -A OV=(  # expert.ppo_overrides per job, else per env (besides COMMON; m
   # the paper's Table 2 PPO with 8x the envs and 4 minibatches (sequential 1000-step rollouts)
   [hopper]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=32","ppo.num_minibatches=4"'
   [swimmer]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=32","ppo.num_minibatches=4","ppo.gamma=0.9999"'
-  # the paper preset that reached 47 % pressed on the CPU (16 envs), with 64x the envs
-  [jaka]='"preset=paper","epochs_per_chunk=10","ppo.num_envs=1024","ppo.unroll_length=250","ppo.num_minibatches=8","ppo.update_epochs=10"'
 )
 # extra make_demos arguments per job; a job named <env>-<suffix> runs env <env>
 declare -A ARGS=(
-  [jaka]="env.episode_length=250 expert.total_steps=1000000000"
-  [jaka-bonus]="env.episode_length=250 expert.total_steps=1000000000 ++env.overrides.press_bonus=50.0"
   # Brax's published SAC settings for Hopper (reward scale 30, discount 0.997)
   [probe_reach-sac]="expert.algo=sac expert.total_steps=${SAC_STEPS:-1000000}"
   [hopper-sac]="expert.algo=sac expert.total_steps=${SAC_STEPS:-1000000} expert.sac.reward_scaling=30 expert.sac.discounting=0.997"
@@ -37,9 +33,6 @@ for j in $JOBS; do
       "expert.ppo_overrides=[$COMMON${ov:+,$ov}]" \
       out=/tmp/x/$j/expert.npz expert.dir=/tmp/x/$j/expert > /tmp/x/$j/make_demos.log 2>&1
     echo "[$j] make_demos exit $?" >> /tmp/x/$j/make_demos.log
-    if [ "$e" = jaka ] && [ -d /tmp/x/$j/expert/policy ]; then
-      timeout 120 python3 bench/robot_distance.py /tmp/x/$j/expert/policy 96 >> /tmp/x/$j/make_demos.log 2>&1
-    fi
   ) &
 done
 wait
