@@ -5,6 +5,10 @@ jaka: tool-button distance, fraction of episodes that pressed the button, obstac
 the press rate split by whether the obstacle starts out moving towards the button.
 
 python bench/robot_distance.py <run dir or exported policy dir> [episodes] [--per-episode]
+    [--steps=T]
+
+``--steps=T``: roll T steps per episode instead of the training episode length (the env has no
+terminal state, so a longer roll is the same task with more time).
 
 ``--per-episode`` (jaka): one line per episode, sorted by button x: pressed, closest distance,
 final button - tool, closest obstacle distance, joint targets at their limits, final joints.
@@ -18,13 +22,21 @@ import numpy as np
 from demoppo_jax import checkpoint as ckpt
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
-flags = [a for a in sys.argv[1:] if a.startswith("--")]
-if not args or set(flags) - {"--per-episode"}:
-    sys.exit(f"usage: {__doc__.split(chr(10) * 2)[2].strip()} (got {sys.argv[1:]})")
+flags = dict((a.split("=", 1) + [""])[:2] for a in sys.argv[1:] if a.startswith("--"))
+usage = f"usage: {' '.join(__doc__.split(chr(10) * 2)[2].split())} (got {sys.argv[1:]})"
+if not args or set(flags) - {"--per-episode", "--steps"} or len(args) > 2:
+    sys.exit(usage)
+try:
+    N = int(args[1]) if len(args) > 1 else 8
+    T = int(flags["--steps"]) if "--steps" in flags else None
+except ValueError:
+    sys.exit(usage)
+if N < 1 or (T is not None and T < 1):
+    sys.exit(f"episodes and --steps must be >= 1; {usage}")
 per_episode = "--per-episode" in flags
 policy, trainer, _ = ckpt.load_policy(args[0])
 env = trainer.env.unwrapped
-N, T = (int(args[1]) if len(args) > 1 else 8), trainer.env.episode_length
+T = T or trainer.env.episode_length
 name = trainer.config.env
 KEYS = {"inmoov": ("reward_distance",), "jaka": ("dist", "pressed", "contacts", "obstacle_dist")}
 if name not in KEYS:
