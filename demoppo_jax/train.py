@@ -56,9 +56,10 @@ def _finite(tree) -> jax.Array:
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
-def _optimizer(lr: float, max_grad_norm: float):
+def _optimizer(lr: float, max_grad_norm: float, flat: bool):
     tx = optax.adam(lr)
-    return optax.chain(optax.clip_by_global_norm(max_grad_norm), tx) if max_grad_norm > 0 else tx
+    tx = optax.chain(optax.clip_by_global_norm(max_grad_norm), tx) if max_grad_norm > 0 else tx
+    return optax.flatten(tx) if flat else tx
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,7 +95,10 @@ class Trainer:
 
     def _optimizers(self):
         c = self.config.ppo
-        return _optimizer(c.policy_lr, c.max_grad_norm), _optimizer(c.value_lr, c.max_grad_norm)
+        return (
+            _optimizer(c.policy_lr, c.max_grad_norm, c.flat_optimizer),
+            _optimizer(c.value_lr, c.max_grad_norm, c.flat_optimizer),
+        )
 
     def epoch(self, ts: TrainingState, demos: lfd.DemoFrames | None = None):
         """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars)."""

@@ -12,6 +12,9 @@
 #            processes (launch overhead: 128 SGD steps and 80 env steps per epoch are loops)
 #   STAGE=9: bench/profile.py on ant and humanoid (device ms and kernels per trainer stage), then
 #            humanoid Brax / ours / ours+LfD
+#   STAGE=10: ant Brax / ours (flat Adam, the default) / ours with per-array Adam / ours with
+#             command buffers for loops, then humanoid Brax / ours / ours+LfD
+#   STAGE=11: hopper paper 5 seeds vs 1, then bench/profile.py on ant and humanoid
 # Each part has its own time limit; throughput.py rewrites its JSON after every finished workload.
 source bench/gpu/prelude.sh
 set -o pipefail
@@ -47,6 +50,19 @@ elif [ "$STAGE" = 8 ]; then
   part ant_default ${T_ANT:-140} --env ant --preset brax --repeats 2 --parts brax,ours
   XLA_FLAGS="$CMDBUF_WHILE" part ant_cmdbuf_while ${T_ANT:-140} --env ant --preset brax --repeats 2 \
     --parts brax,ours
+elif [ "$STAGE" = 10 ]; then
+  part ant_vs_brax ${T_ANT:-150} --env ant --preset brax --repeats 2 --parts brax,ours
+  part ant_per_array_adam ${T_OURS:-75} --env ant --preset brax --repeats 2 --parts ours \
+    --ppo flat_optimizer=false
+  XLA_FLAGS="$CMDBUF_WHILE" part ant_cmdbuf_while ${T_OURS:-75} --env ant --preset brax \
+    --repeats 2 --parts ours
+  part humanoid_vs_brax ${T_HUM:-250} --env humanoid --preset brax --repeats 2 --parts brax,ours,lfd
+elif [ "$STAGE" = 11 ]; then
+  part hopper_seeds ${T_HOP:-240} --env hopper --preset paper --repeats 2 --parts ours,seeds --seeds 5
+  for e in ant humanoid; do
+    timeout ${T_PROF:-140} python3 bench/profile.py --env $e --preset brax --lfd-ratio 0.2 \
+      --out /tmp/prof --json $OUT/profile_$e.json 2>&1 | grep -v -i -e warp -e warn
+  done
 elif [ "$STAGE" = 9 ]; then
   for e in ant humanoid; do
     timeout ${T_PROF:-150} python3 bench/profile.py --env $e --preset brax --lfd-ratio 0.2 \
