@@ -26,18 +26,6 @@ def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-# Fields added after runs were saved: a saved config without one trained as this value says.
-LEGACY_DEFAULTS = {("ppo", "flat_optimizer"): False}
-
-
-def fill_legacy(d: dict[str, Any]) -> dict[str, Any]:
-    """A saved config dict with the fields it predates set to what that run trained with."""
-    d = dict(d)
-    for (section, key), value in LEGACY_DEFAULTS.items():
-        d[section] = {key: value, **d.get(section, {})}
-    return d
-
-
 def _check(cond: bool, msg: str) -> None:
     if not cond:
         raise ConfigError(msg)
@@ -100,9 +88,6 @@ class PPOConfig:
     # matmul precision of the policy/value MLPs only (the physics follows matmul_precision):
     # default = the device's fastest fp32 path (TF32 on recent NVIDIA GPUs) | high | highest
     network_precision: str = "default"
-    # Adam (and the norm clipping) over one flat vector per network: a few large kernels per SGD
-    # step instead of a few per parameter array (same maths); false = per-array optax
-    flat_optimizer: bool = True
 
     @property
     def batch_size(self) -> int:
@@ -315,8 +300,7 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
-        """A saved config (``to_dict``'s output); fields it predates get ``LEGACY_DEFAULTS``."""
-        d = fill_legacy(d)
+        d = dict(d)
         ppo = dict(d.pop("ppo", {}))
         for k in ("policy_hidden", "value_hidden"):
             if k in ppo:

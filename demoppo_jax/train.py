@@ -56,10 +56,9 @@ def _finite(tree) -> jax.Array:
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
-def _optimizer(lr: float, max_grad_norm: float, flat: bool):
+def _optimizer(lr: float, max_grad_norm: float):
     tx = optax.adam(lr)
-    tx = optax.chain(optax.clip_by_global_norm(max_grad_norm), tx) if max_grad_norm > 0 else tx
-    return optax.flatten(tx) if flat else tx
+    return optax.chain(optax.clip_by_global_norm(max_grad_norm), tx) if max_grad_norm > 0 else tx
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,10 +94,7 @@ class Trainer:
 
     def _optimizers(self):
         c = self.config.ppo
-        return (
-            _optimizer(c.policy_lr, c.max_grad_norm, c.flat_optimizer),
-            _optimizer(c.value_lr, c.max_grad_norm, c.flat_optimizer),
-        )
+        return _optimizer(c.policy_lr, c.max_grad_norm), _optimizer(c.value_lr, c.max_grad_norm)
 
     def epoch(self, ts: TrainingState, demos: lfd.DemoFrames | None = None):
         """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars)."""

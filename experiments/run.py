@@ -19,7 +19,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from demoppo_jax.config import fill_legacy, flatten
+from demoppo_jax.config import flatten
 from experiments import schema
 from experiments.common import UserError, fail, load_demo_frames, set_precision
 
@@ -48,8 +48,7 @@ def resolve_resume(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     if not saved_path.exists():
         raise UserError(f"resume={run_dir}: no run there ({saved_path} is missing)")
     try:
-        raw = fill_legacy(OmegaConf.to_container(OmegaConf.load(saved_path)))
-        saved = OmegaConf.merge(OmegaConf.structured(schema.RunSchema), raw)
+        saved = OmegaConf.merge(OmegaConf.structured(schema.RunSchema), OmegaConf.load(saved_path))
         missing = sorted(OmegaConf.missing_keys(saved))
     except Exception as e:  # noqa: BLE001 - YAML syntax, wrong types, unknown keys
         raise UserError(f"resume={run_dir}: {saved_path} is not a valid run config ({e})") from None

@@ -47,7 +47,6 @@ class PPOSchema:
     action_transform: str = "clip"
     init_log_std: float = -0.5
     network_precision: str = "default"  # MLP matmuls: default (TF32 on GPUs) | high | highest
-    flat_optimizer: bool = True  # Adam over one flat vector per network (fewer GPU kernels)
 
 
 @dataclass

@@ -75,27 +75,6 @@ def test_resume_equals_uninterrupted(full_run, tmp_path):
             assert a[k] == b[k], (a["epoch"], k, a[k], b[k])
 
 
-def test_run_saved_before_flat_optimizer_resumes_with_per_array_adam(tmp_path):
-    # Runs saved before ppo.flat_optimizer existed trained per-array Adam: their configs
-    # (config.yaml and each checkpoint's) lack the key, and resuming must restore that state.
-    import json
-
-    d = tmp_path / "old"
-    _train(BASE + ["total_steps=64", "ppo.flat_optimizer=false", f"logging.run_dir={d}"])
-    yaml = d / "config.yaml"
-    yaml.write_text("".join(ln for ln in yaml.read_text().splitlines(True)
-                            if "flat_optimizer" not in ln))  # fmt: skip
-    metas = list((d / "checkpoints").glob("*/config/metadata"))
-    assert metas
-    for f in metas:
-        cfg = json.loads(f.read_text())
-        del cfg["ppo"]["flat_optimizer"]
-        f.write_text(json.dumps(cfg))
-    s = _train(["resume=" + str(d), "total_steps=128"])
-    assert s["exit_code"] == 0 and len(_rows(d)) == 4
-    assert json.loads((d / "train_config.json").read_text())["ppo"]["flat_optimizer"] is False
-
-
 def test_existing_run_dir_is_refused_and_untouched(full_run):
     d, _ = full_run
     before = _snapshot(d)

@@ -301,29 +301,3 @@ def test_network_matmuls_keep_their_precision_under_a_global_highest(prec):
     # 4 Dense layers (2 policy, 2 value) at ``prec`` + the unannotated one at HIGHEST
     expected = {"DEFAULT": 4, "HIGHEST": 1} if prec == "default" else {"HIGHEST": 5}
     assert {k: found.count(k) for k in set(found)} == expected, found
-
-
-def test_flat_optimizer_matches_per_array_adam():
-    # optax.flatten runs the same per-element Adam on one vector per network; only the clipping's
-    # global norm sums in another order. Tiny max_grad_norm: every step is clipped.
-    base = _kl_config(0.0, 3)
-    out = {}
-    for flat in (True, False):
-        ppo = dataclasses.replace(base.ppo, flat_optimizer=flat, num_minibatches=2,
-                                  max_grad_norm=1e-3)  # fmt: skip
-        t = make_train(dataclasses.replace(base, ppo=ppo))
-        init = t.init_runs(t.run_keys(), t.run_ratios())
-        p0 = jax.tree.map(np.asarray, init.policy_params)
-        out[flat] = jax.tree.map(np.asarray, t.chunk(init, None)[0])
-    flat, per_array = out[True], out[False]
-    for name in ("policy_params", "value_params"):
-        jax.tree.map(
-            lambda a, b: np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-7),
-            getattr(flat, name),
-            getattr(per_array, name),
-        )
-    moved = jax.tree.map(lambda a, b: float(np.max(np.abs(a - b))), flat.policy_params, p0)
-    assert max(jax.tree.leaves(moved)) > 1e-4  # six clipped Adam steps did move the policy
-    # one mu and one nu vector per network instead of one per parameter array
-    n_flat = len(jax.tree.leaves(flat.policy_opt_state))
-    assert n_flat < len(jax.tree.leaves(per_array.policy_opt_state))

@@ -12,8 +12,8 @@
 #            processes (launch overhead: 128 SGD steps and 80 env steps per epoch are loops)
 #   STAGE=9: bench/profile.py on ant and humanoid (device ms and kernels per trainer stage), then
 #            humanoid Brax / ours / ours+LfD
-#   STAGE=10: ant Brax / ours (flat Adam, the default) / ours with per-array Adam / ours with
-#             command buffers for loops, then humanoid Brax / ours / ours+LfD
+#   STAGE=10: ant Brax / ours / ours with command buffers for loops, then humanoid Brax / ours /
+#             ours+LfD (session 5 also ran ours with a flat Adam here: no gain, reverted)
 #   STAGE=11: hopper paper 5 seeds vs 1, then bench/profile.py on ant and humanoid
 # Each part has its own time limit; throughput.py rewrites its JSON after every finished workload.
 source bench/gpu/prelude.sh
@@ -52,8 +52,6 @@ elif [ "$STAGE" = 8 ]; then
     --parts brax,ours
 elif [ "$STAGE" = 10 ]; then
   part ant_vs_brax ${T_ANT:-150} --env ant --preset brax --repeats 2 --parts brax,ours
-  part ant_per_array_adam ${T_OURS:-75} --env ant --preset brax --repeats 2 --parts ours \
-    --ppo flat_optimizer=false
   XLA_FLAGS="$CMDBUF_WHILE" part ant_cmdbuf_while ${T_OURS:-75} --env ant --preset brax \
     --repeats 2 --parts ours
   part humanoid_vs_brax ${T_HUM:-250} --env humanoid --preset brax --repeats 2 --parts brax,ours,lfd
