@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import orbax.checkpoint as ocp
 
 from demoppo_jax.config import TrainConfig, flatten
@@ -275,6 +276,41 @@ def load_policy_params(path: str | Path, run: int = 0, step: int | None = None):
     pp = jax.tree.map(lambda x: x[run], state.policy_params)
     norm = jax.tree.map(lambda x: x[run], state.normalizer)
     return trainer, pp, norm, info
+
+
+def load_warm_start(path: str | Path, abstract_state) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Networks to start a new run from: ({policy_params, normalizer[, value_params]}, info).
+
+    ``path``: a run directory (its newest checkpoint, run 0: policy, value and normaliser) or an
+    exported policy (policy and normaliser; the value starts fresh). ``abstract_state`` is the
+    new run's batched state (``jax.eval_shape`` of ``init_runs``); the networks must have its
+    shapes (the env, its episode length and the algorithm's settings may differ). Writes nothing.
+    """
+    _, pp, norm, info = load_policy_params(path)
+    params = {"policy_params": pp, "normalizer": norm}
+    if "state" in info:
+        params["value_params"] = jax.tree.map(lambda x: x[0], info.pop("state").value_params)
+    for name, loaded in params.items():
+        want_leaves, want_def = jax.tree.flatten(getattr(abstract_state, name))
+        got_leaves, got_def = jax.tree.flatten(loaded)
+        want = [tuple(a.shape[1:]) for a in want_leaves]  # minus the runs axis
+        got = [tuple(a.shape) for a in got_leaves]
+        if want_def != got_def or want != got:
+            raise CheckpointError(
+                f"{path}: its {name} do not fit this config's networks (saved shapes {got}, "
+                f"needed {want})"
+            )
+    return params, info
+
+
+def apply_warm_start(state, params: dict[str, Any]):
+    """The batched ``state`` with every run's networks replaced by ``params`` (same placement;
+    optimiser state, env state, keys and epoch stay those of the fresh run)."""
+
+    def put(new, old):
+        return jax.device_put(jnp.broadcast_to(new, old.shape).astype(old.dtype), old.sharding)
+
+    return state.replace(**{k: jax.tree.map(put, v, getattr(state, k)) for k, v in params.items()})
 
 
 def load_policy(path: str | Path, run: int = 0, step: int | None = None):

@@ -171,6 +171,14 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
 
     import jax
 
+    warm = None
+    if cfg.get("init_from") and not cfg.resume:  # a resumed run restores its own networks
+        abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
+        try:
+            warm, warm_info = ckpt.load_warm_start(cfg.init_from, abstract)
+        except ckpt.CheckpointError as e:
+            raise UserError(f"init_from={cfg.init_from}: {e}") from None
+
     start_chunk, resume_epoch, step, skipped = 0, None, None, []
     if cfg.resume:
         abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
@@ -206,6 +214,10 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     print(f"run directory: {run_dir.absolute()}")
     if not cfg.resume:
         state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
+    if warm is not None:
+        state = ckpt.apply_warm_start(state, warm)
+        print(f"networks from {cfg.init_from} (epoch {warm_info['epoch']}, "
+              f"{warm_info['train_steps']:,} steps): {', '.join(sorted(warm))}")  # fmt: skip
 
     from experiments.logger import RunLogger
 

@@ -93,6 +93,9 @@ class RunSchema:
     num_eval_envs: int = 4
     num_devices: int = 1
     resume: str | None = None  # run dir to continue
+    # warm start a new run: networks from a run dir (policy, value, normaliser) or an exported
+    # policy (policy, normaliser); env, episode length and PPO settings may differ
+    init_from: str | None = None
     overwrite: bool = False  # allow starting a new run in a dir that holds another run
     matmul_precision: str = "highest"  # jax_default_matmul_precision (MJX needs fp32 matmuls)
     # wall-clock budget (s): checkpoint and stop after the first chunk that passes it

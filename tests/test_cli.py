@@ -139,3 +139,65 @@ def test_unwritable_run_dir(tmp_path):
     ro.chmod(0o500)
     with pytest.raises(UserError, match="not writable"):
         _train(BASE + [f"logging.run_dir={ro / 'x'}"])
+
+
+def _params(path):
+    from demoppo_jax import checkpoint as ckpt
+
+    _, pp, norm, info = ckpt.load_policy_params(path)
+    return pp, norm, info
+
+
+def test_init_from_starts_from_saved_networks(full_run, tmp_path, capsys):
+    """Policy, value and normaliser come from a run dir (an exported policy: policy and
+    normaliser; the value net starts fresh). Two epochs of tiny updates later the networks are
+    still within a few Adam steps of the source's, far from a fresh (seed 1) init."""
+    import jax
+    import numpy as np
+
+    from demoppo_jax import checkpoint as ckpt
+
+    def gap(a, b):
+        return max(float(np.max(np.abs(x - y))) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+
+    src, _ = full_run
+    before = _snapshot(src)
+    _, _, info_src = _params(src)
+    s_src = jax.tree.map(lambda x: x[0], info_src["state"])
+    for name, origin in (("from_run", src), ("from_export", ckpt.export_policy(src, tmp_path / "p"))):
+        d = tmp_path / name
+        # another seed and rollout shape (4 envs, not 2): only the networks must match
+        s = _train(BASE + ["total_steps=128", "ppo.num_envs=4", "seed=1", f"logging.run_dir={d}",
+                           f"init_from={origin}"])  # fmt: skip
+        assert s["exit_code"] == 0 and s["epochs"] == 2
+        assert f"networks from {origin} (epoch 8, 256 steps)" in capsys.readouterr().out
+        _, _, info_new = _params(d)
+        s_new = jax.tree.map(lambda x: x[0], info_new["state"])
+        assert gap(s_new.policy_params, s_src.policy_params) < 0.01  # 8 Adam steps of lr 3e-4
+        value_gap = gap(s_new.value_params, s_src.value_params)
+        assert (value_gap < 0.03) if origin == src else (value_gap > 0.1), (name, value_gap)
+        assert int(s_new.normalizer.count) == int(s_src.normalizer.count) + 128  # continued
+    assert _snapshot(src) == before  # the source is only read
+
+
+@pytest.mark.parametrize(
+    "extra,match",
+    [
+        (["ppo.policy_hidden=[8,8]"], r"policy_params do not fit .*saved shapes .*\(16,\).* needed"),
+        (["env=probe_value"], "do not fit"),
+    ],
+    ids=["other_width", "other_env"],
+)
+def test_init_from_mismatch_fails_before_writing(full_run, tmp_path, extra, match):
+    src, _ = full_run
+    d = tmp_path / "run"
+    with pytest.raises(UserError, match="init_from=.*" + match):
+        _train(BASE + ["total_steps=64", f"logging.run_dir={d}", f"init_from={src}"] + extra)
+    assert not d.exists()
+
+
+def test_init_from_missing_path_fails_before_writing(tmp_path):
+    d = tmp_path / "run"
+    with pytest.raises(UserError, match="init_from=/nonexistent/run"):
+        _train(BASE + ["total_steps=64", f"logging.run_dir={d}", "init_from=/nonexistent/run"])
+    assert not d.exists()
