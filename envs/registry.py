@@ -25,6 +25,9 @@ class EnvSpec:
     factory: Callable[..., Env]  # factory(**config) -> Env
     default_config: Callable[[], ConfigDict]
     description: str = ""
+    # scripted_expert(env) -> policy(obs [B, obs], key) -> action [B, act]: a hand-written
+    # demonstrator (``make_demos expert.algo=scripted``); None when the env has none
+    scripted_expert: Callable[[Env], Callable] | None = None
 
 
 _REGISTRY: dict[str, EnvSpec] = {}
@@ -35,6 +38,7 @@ def register(
     factory: Callable[..., Env],
     default_config: Callable[[], ConfigDict],
     description: str = "",
+    scripted_expert: Callable[[Env], Callable] | None = None,
 ) -> None:
     """Registers ``factory`` under ``name``; re-registering a name is an error."""
     if name in _REGISTRY:
@@ -42,7 +46,7 @@ def register(
     cfg = default_config()
     if "episode_length" not in cfg:
         raise ValueError(f"default_config() of {name!r} must define 'episode_length'")
-    _REGISTRY[name] = EnvSpec(name, factory, default_config, description)
+    _REGISTRY[name] = EnvSpec(name, factory, default_config, description, scripted_expert)
 
 
 def names() -> list[str]:

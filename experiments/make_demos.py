@@ -4,6 +4,7 @@
     python -m experiments.make_demos env=hopper expert.algo=sac # Brax SAC expert
     python -m experiments.make_demos env=hopper expert.checkpoint=runs/hopper/x  # record only
     python -m experiments.make_demos env=ant expert.checkpoint=demos/ant/expert_ppo/policy
+    python -m experiments.make_demos env=jaka expert.algo=scripted  # hand-written expert
 
 The dataset goes to ``demos/<env>/expert.npz`` (``out=`` to change); the expert is kept in
 ``demos/<env>/expert_<algo>/`` so the demos can be regenerated (a PPO expert's policy alone is
@@ -159,10 +160,20 @@ def make_demos(cfg: DictConfig) -> Path:
     name = cfg.env.name
     if name not in envs.names():
         raise UserError(f"unknown env {name!r}; valid names: {', '.join(envs.names())}")
-    if cfg.expert.algo not in ("ppo", "sac"):
-        raise UserError(f"expert.algo must be 'ppo' or 'sac', got {cfg.expert.algo!r}")
+    if cfg.expert.algo not in ("ppo", "sac", "scripted"):
+        raise UserError(f"expert.algo must be 'ppo', 'sac' or 'scripted', got {cfg.expert.algo!r}")
     if cfg.episodes < 1 or cfg.expert.total_steps < 1:
         raise UserError("episodes and expert.total_steps must be >= 1")
+    scripted = envs.spec(name).scripted_expert
+    if cfg.expert.algo == "scripted":
+        if scripted is None:
+            have = [n for n in envs.names() if envs.spec(n).scripted_expert is not None]
+            raise UserError(
+                f"expert.algo=scripted: env {name!r} has no scripted expert "
+                f"(envs with one: {', '.join(have) or 'none'})"
+            )
+        if cfg.expert.checkpoint is not None:
+            raise UserError("expert.checkpoint is for ppo/sac experts; a scripted one has none")
     overrides = dict(cfg.env.overrides)
     if cfg.env.episode_length:
         overrides["episode_length"] = cfg.env.episode_length
@@ -173,7 +184,13 @@ def make_demos(cfg: DictConfig) -> Path:
     algo = cfg.expert.algo
     expert_dir = Path(cfg.expert.checkpoint or cfg.expert.dir or out.parent / f"expert_{algo}")
     t0 = time.perf_counter()
-    if cfg.expert.checkpoint is None:
+    if algo == "scripted":
+        try:
+            policy, steps = scripted(env), 0
+        except ValueError as e:
+            raise UserError(f"expert.algo=scripted: {e}") from None
+        expert_dir = Path(scripted.__module__.replace(".", "/") + ".py")  # recorded as its source
+    elif cfg.expert.checkpoint is None:
         if algo == "ppo":
             _train_ppo_expert(cfg, expert_dir)
         else:
@@ -181,7 +198,10 @@ def make_demos(cfg: DictConfig) -> Path:
     elif not expert_dir.exists():
         raise UserError(f"expert.checkpoint={expert_dir} does not exist")
     train_s = time.perf_counter() - t0
-    policy, steps = _ppo_policy(expert_dir) if algo == "ppo" else _sac_policy(expert_dir, env)
+    if algo == "ppo":
+        policy, steps = _ppo_policy(expert_dir)
+    elif algo == "sac":
+        policy, steps = _sac_policy(expert_dir, env)
     t1 = time.perf_counter()
     rec = recording.record_episodes(
         env,

@@ -158,13 +158,15 @@ def test_init_from_starts_from_saved_networks(full_run, tmp_path, capsys):
     from demoppo_jax import checkpoint as ckpt
 
     def gap(a, b):
-        return max(float(np.max(np.abs(x - y))) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+        pairs = zip(jax.tree.leaves(a), jax.tree.leaves(b))
+        return max(float(np.max(np.abs(x - y))) for x, y in pairs)
 
     src, _ = full_run
     before = _snapshot(src)
     _, _, info_src = _params(src)
     s_src = jax.tree.map(lambda x: x[0], info_src["state"])
-    for name, origin in (("from_run", src), ("from_export", ckpt.export_policy(src, tmp_path / "p"))):
+    exported = ckpt.export_policy(src, tmp_path / "p")
+    for name, origin in (("from_run", src), ("from_export", exported)):
         d = tmp_path / name
         # another seed and rollout shape (4 envs, not 2): only the networks must match
         s = _train(BASE + ["total_steps=128", "ppo.num_envs=4", "seed=1", f"logging.run_dir={d}",
@@ -183,7 +185,7 @@ def test_init_from_starts_from_saved_networks(full_run, tmp_path, capsys):
 @pytest.mark.parametrize(
     "extra,match",
     [
-        (["ppo.policy_hidden=[8,8]"], r"policy_params do not fit .*saved shapes .*\(16,\).* needed"),
+        (["ppo.policy_hidden=[8,8]"], r"policy_params do not fit .*saved .*\(16,\).* needed"),
         (["env=probe_value"], "do not fit"),
     ],
     ids=["other_width", "other_env"],

@@ -300,3 +300,31 @@ def test_cartesian_control_moves_the_tool_as_commanded(cart):
 def test_bad_control_rejected():
     with pytest.raises(ValueError, match=r"control must be one of joint, cartesian, got 'ik'"):
         jaka.factory(control="ik")
+
+
+def test_scripted_expert_presses_and_dodges(cart):
+    """The scripted demonstrator (``make_demos expert.algo=scripted``): with the obstacle far
+    off or past the button it presses within 180 steps; with it coming (0.5 m ahead) it waits
+    at the safe point; never an obstacle contact."""
+    env, reset, step = cart
+    policy = jax.jit(jaka.scripted_policy(env))
+    s = reset(jax.random.split(jax.random.PRNGKey(5), B))
+    bx, by = np.asarray(s.info["button_pos"][:, 0]), np.asarray(s.info["button_pos"][:, 1])
+    # env 0, 1: at a limit, bouncing back (still >= 0.65 m off after 180 steps for these
+    # buttons); 2: 0.5 m ahead, coming; 3: 0.35 m past, moving away
+    assert bx[0] < 0 < bx[1]
+    ox = np.array([1.0, -1.0, bx[2] + 0.5, bx[3] - 0.35])
+    obst = np.stack([ox, by - 0.05, np.full(B, C.OBSTACLE_HEIGHT)], 1)
+    s = _set(s, jnp.arange(B), obstacle=obst)
+    s = s.replace(info={**s.info, "obstacle_dir": jnp.array([1.0, -1.0, -1.0, -1.0])})
+    pressed, contacts = np.zeros(B, bool), np.zeros(B)
+    for _ in range(180):
+        s = step(s, policy(s.obs))
+        pressed |= np.asarray(s.metrics["pressed"]) > 0
+        contacts += np.asarray(s.metrics["contacts"])
+    assert pressed.tolist() == [True, True, False, True]
+    assert contacts.tolist() == [0, 0, 0, 0]
+    tool = np.asarray(s.pipeline_state.site_xpos[2, env._tool_site])  # noqa: SLF001
+    np.testing.assert_allclose(tool, [0.5 * bx[2], 0.05, 0.75], atol=0.05)  # the safe point
+    with pytest.raises(ValueError, match="control='cartesian'"):
+        jaka.scripted_policy(jaka.factory(control="joint"))

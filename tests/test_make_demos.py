@@ -88,3 +88,14 @@ def test_expert_trains_on_the_recorded_env_config(tmp_path):
     trained = json.loads((tmp_path / "expert" / "train_config.json").read_text())
     assert trained["episode_length"] == 6
     assert demos.load(out, env="probe_reach").num_frames == 2 * 6
+
+
+def test_scripted_expert_errors_name_the_envs_that_have_one(tmp_path, capsys):
+    for extra, match in (
+        (["env=probe_reach"], "env 'probe_reach' has no scripted expert (envs with one: jaka)"),
+        (["env=jaka", f"expert.checkpoint={tmp_path}"], "a scripted one has none"),
+    ):
+        with pytest.raises(SystemExit):
+            make_demos.main(extra + ["expert.algo=scripted", f"out={tmp_path / 'x.npz'}"])
+        assert match in capsys.readouterr().err
+    assert not (tmp_path / "x.npz").exists()

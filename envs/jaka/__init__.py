@@ -5,6 +5,7 @@
 """
 
 from envs.jaka.press_button import JakaPressButton, default_config, factory, reward_terms
+from envs.jaka.scripted import make_policy as scripted_policy
 from envs.registry import register
 
 register(
@@ -12,6 +13,7 @@ register(
     factory,
     default_config,
     description="JAKA Zu 7: press the button, avoid the obstacle",
+    scripted_expert=scripted_policy,
 )
 
-__all__ = ["JakaPressButton", "default_config", "factory", "reward_terms"]
+__all__ = ["JakaPressButton", "default_config", "factory", "reward_terms", "scripted_policy"]

@@ -1,4 +1,4 @@
-# python -m experiments.make_demos env=hopper [expert.algo=sac|ppo] [expert.checkpoint=<dir>]
+# python -m experiments.make_demos env=hopper [expert.algo=sac|ppo|scripted] [expert.checkpoint=<dir>]
 defaults:
   - env: hopper
   - _self_
@@ -8,7 +8,8 @@ out: null              # dataset file; null -> demos/<env>/expert.npz
 seed: 0                # seed of expert training and of the recorded episodes
 max_parallel: 100      # envs rolled out at once while recording
 expert:
-  algo: ppo            # ppo: our trainer, `massive` preset | sac: Brax's SAC on our MJX env
+  algo: ppo            # ppo: our trainer, `massive` preset | sac: Brax's SAC on our MJX env |
+                       # scripted: the env's hand-written expert (jaka), no training
   checkpoint: null     # existing expert (our run dir for ppo, a make_demos expert dir for sac): skip training
   total_steps: 20000000  # expert training env steps
   dir: null            # where the expert is saved; null -> demos/<env>/expert_<algo>
