@@ -14,6 +14,7 @@ The learning curve is saved as ``learning_curve.png`` there.
 
 from __future__ import annotations
 
+import inspect
 import json
 import sys
 import time
@@ -174,6 +175,16 @@ def make_demos(cfg: DictConfig) -> Path:
             )
         if cfg.expert.checkpoint is not None:
             raise UserError("expert.checkpoint is for ppo/sac experts; a scripted one has none")
+    script_kw = OmegaConf.to_container(cfg.expert.scripted)
+    if script_kw:
+        allowed = list(inspect.signature(scripted).parameters)[1:] if scripted else []
+        bad = sorted(set(script_kw) - set(allowed))
+        if cfg.expert.algo != "scripted" or bad:
+            raise UserError(
+                f"expert.scripted keys {bad or sorted(script_kw)} are not arguments of "
+                f"{name}'s scripted expert (expert.algo=scripted; allowed: "
+                f"{', '.join(allowed) or 'none'})"
+            )
     overrides = dict(cfg.env.overrides)
     if cfg.env.episode_length:
         overrides["episode_length"] = cfg.env.episode_length
@@ -186,7 +197,7 @@ def make_demos(cfg: DictConfig) -> Path:
     t0 = time.perf_counter()
     if algo == "scripted":
         try:
-            policy, steps = scripted(env), 0
+            policy, steps = scripted(env, **script_kw), 0
         except ValueError as e:
             raise UserError(f"expert.algo=scripted: {e}") from None
         expert_dir = Path(scripted.__module__.replace(".", "/") + ".py")  # recorded as its source
@@ -222,6 +233,7 @@ def make_demos(cfg: DictConfig) -> Path:
             "train_steps": steps,
             "checkpoint": str(expert_dir),
             "train_seconds": round(train_s, 1),
+            **({"scripted": script_kw} if algo == "scripted" else {}),
         },
     )
     demos.save(ds, out)

@@ -325,6 +325,6 @@ def test_scripted_expert_presses_and_dodges(cart):
     assert pressed.tolist() == [True, True, False, True]
     assert contacts.tolist() == [0, 0, 0, 0]
     tool = np.asarray(s.pipeline_state.site_xpos[2, env._tool_site])  # noqa: SLF001
-    np.testing.assert_allclose(tool, [0.5 * bx[2], 0.05, 0.75], atol=0.05)  # the safe point
+    np.testing.assert_allclose(tool, [0.5 * bx[2], 0.1, 0.75], atol=0.05)  # the safe point
     with pytest.raises(ValueError, match="control='cartesian'"):
         jaka.scripted_policy(jaka.factory(control="joint"))

@@ -8,7 +8,10 @@ still has to travel along x to reach the button (< 0 once past it):
   safe point (x = half the button's x, ``safe_y``, ``safe_z``): high above the base, which
   folds the elbow up, above the capsule's top and behind its sweep. The retreat starts early
   (0.6 m): on the way up the elbow swings out towards the obstacle (0.45 m: contacts in 3 of
-  16 2000-step episodes; 0.6 m: none);
+  16 2000-step episodes; 0.6 m: none). ``safe_y`` 0.2 (the home pose's) leaves the elbow low
+  in the sweep (contacts in 66 % of 32 episodes); 0.05 is so near the base's axis that the IK
+  there can get stuck facing away (19 of 100 episodes never press); 0.1: 31 of 32 press,
+  none touches (BENCHMARKS.md);
 * otherwise: move onto the button, ``press_below`` under its top, to hold the cap down.
 
 Each step moves the tool straight towards its target at up to ``cartesian_step`` (actions
@@ -27,7 +30,7 @@ def make_policy(
     env,
     retreat_ahead: float = 0.6,
     clear_past: float = 0.3,
-    safe_y: float = 0.05,
+    safe_y: float = 0.1,
     safe_z: float = 0.75,
     press_below: float = 0.01,
 ):

@@ -12,6 +12,7 @@ expert:
                        # scripted: the env's hand-written expert (jaka), no training
   checkpoint: null     # existing expert (our run dir for ppo, a make_demos expert dir for sac): skip training
   total_steps: 20000000  # expert training env steps
+  scripted: {}         # keyword arguments of the scripted expert, e.g. +expert.scripted.safe_y=0.1
   dir: null            # where the expert is saved; null -> demos/<env>/expert_<algo>
   min_return: null     # warn when the expert's mean return is below this; null -> per-env default
   ppo_overrides: []    # extra experiments.run overrides for the PPO expert, e.g. ["ppo.num_envs=2048"]
