@@ -4,14 +4,19 @@ inmoov: fingertip-tomato distance after the first step vs at the end (and within
 jaka: tool-button distance, fraction of episodes that pressed the button, obstacle contacts, and
 the press rate split by whether the obstacle starts out moving towards the button.
 
-python bench/robot_distance.py <run dir or exported policy dir> [episodes] [--per-episode]
-    [--steps=T]
+python bench/robot_distance.py <run dir, exported policy dir or scripted:ENV> [episodes]
+    [--per-episode] [--steps=T] [--seed=S] [--scripted=KEY=VALUE,...]
 
 ``--steps=T``: roll T steps per episode instead of the training episode length (the env has no
 terminal state, so a longer roll is the same task with more time).
 
 ``--per-episode`` (jaka): one line per episode, sorted by button x: pressed, closest distance,
 final button - tool, closest obstacle distance, joint targets at their limits, final joints.
+
+``--seed=S``: the episodes' PRNG seed (default 7).
+
+``scripted:jaka``: the env's scripted expert (``make_demos expert.algo=scripted``) at the env's
+default episode length; ``--scripted=safe_y=0.05,retreat_ahead=0.45`` sets its arguments.
 """
 
 import sys
@@ -24,20 +29,34 @@ from demoppo_jax import checkpoint as ckpt
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 flags = dict((a.split("=", 1) + [""])[:2] for a in sys.argv[1:] if a.startswith("--"))
 usage = f"usage: {' '.join(__doc__.split(chr(10) * 2)[2].split())} (got {sys.argv[1:]})"
-if not args or set(flags) - {"--per-episode", "--steps"} or len(args) > 2:
+if not args or set(flags) - {"--per-episode", "--steps", "--seed", "--scripted"} or len(args) > 2:
     sys.exit(usage)
 try:
     N = int(args[1]) if len(args) > 1 else 8
     T = int(flags["--steps"]) if "--steps" in flags else None
+    seed = int(flags.get("--seed", 7))
+    kw = dict(kv.split("=") for kv in flags.get("--scripted", "").split(",") if kv)
+    kw = {k: float(v) for k, v in kw.items()}
 except ValueError:
     sys.exit(usage)
 if N < 1 or (T is not None and T < 1):
     sys.exit(f"episodes and --steps must be >= 1; {usage}")
 per_episode = "--per-episode" in flags
-policy, trainer, _ = ckpt.load_policy(args[0])
-env = trainer.env.unwrapped
-T = T or trainer.env.episode_length
-name = trainer.config.env
+if args[0].startswith("scripted:"):
+    import envs
+
+    name = args[0].split(":", 1)[1]
+    if name not in envs.names() or envs.spec(name).scripted_expert is None:
+        sys.exit(f"robot_distance: no scripted expert for {name!r}")
+    env = envs.make(name)
+    expert = envs.spec(name).scripted_expert(env, **kw)  # a bad key: TypeError naming it
+    policy = lambda obs: expert(obs)  # noqa: E731
+    T = T or env.episode_length
+else:
+    policy, trainer, _ = ckpt.load_policy(args[0])
+    env = trainer.env.unwrapped
+    T = T or trainer.env.episode_length
+    name = trainer.config.env
 KEYS = {"inmoov": ("reward_distance",), "jaka": ("dist", "pressed", "contacts", "obstacle_dist")}
 if name not in KEYS:
     sys.exit(f"robot_distance: env {name!r} is not a robot; valid: {', '.join(KEYS)}")
@@ -55,7 +74,7 @@ def roll(key):
     return m, s0, s
 
 
-m, first, last = jax.device_get(roll(jax.random.PRNGKey(7)))  # metrics each [T, N]
+m, first, last = jax.device_get(roll(jax.random.PRNGKey(seed)))  # metrics each [T, N]
 ds = np.asarray(-m["reward_distance"] if name == "inmoov" else m["dist"])
 what = "fingertip-tomato" if name == "inmoov" else "tool-button"
 print(f"{name}: {N} episodes of {T} steps")
