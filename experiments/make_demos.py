@@ -185,6 +185,13 @@ def make_demos(cfg: DictConfig) -> Path:
                 f"{name}'s scripted expert (expert.algo=scripted; allowed: "
                 f"{', '.join(allowed) or 'none'})"
             )
+        nan = {
+            k: v
+            for k, v in script_kw.items()
+            if isinstance(v, bool) or not isinstance(v, (int, float))
+        }
+        if nan:
+            raise UserError(f"expert.scripted values must be numbers, got {nan}")
     overrides = dict(cfg.env.overrides)
     if cfg.env.episode_length:
         overrides["episode_length"] = cfg.env.episode_length

@@ -95,6 +95,10 @@ def test_scripted_expert_errors_name_the_envs_that_have_one(tmp_path, capsys):
         (["env=probe_reach"], "env 'probe_reach' has no scripted expert (envs with one: jaka)"),
         (["env=jaka", f"expert.checkpoint={tmp_path}"], "a scripted one has none"),
         (["env=jaka", "+expert.scripted.safe_x=1"], "['safe_x'] are not arguments of jaka's"),
+        (
+            ["env=jaka", "+expert.scripted.safe_y=up"],
+            "values must be numbers, got {'safe_y': 'up'}",
+        ),
     ):
         with pytest.raises(SystemExit):
             make_demos.main(extra + ["expert.algo=scripted", f"out={tmp_path / 'x.npz'}"])
