@@ -49,8 +49,7 @@ if args[0].startswith("scripted:"):
     if name not in envs.names() or envs.spec(name).scripted_expert is None:
         sys.exit(f"robot_distance: no scripted expert for {name!r}")
     env = envs.make(name)
-    expert = envs.spec(name).scripted_expert(env, **kw)  # a bad key: TypeError naming it
-    policy = lambda obs: expert(obs)  # noqa: E731
+    policy = envs.spec(name).scripted_expert(env, **kw)  # a bad key: TypeError naming it
     T = T or env.episode_length
 else:
     policy, trainer, _ = ckpt.load_policy(args[0])
