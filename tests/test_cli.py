@@ -141,11 +141,12 @@ def test_unwritable_run_dir(tmp_path):
         _train(BASE + [f"logging.run_dir={ro / 'x'}"])
 
 
-def _params(path):
+def _run0_state(path):
+    import jax
+
     from demoppo_jax import checkpoint as ckpt
 
-    _, pp, norm, info = ckpt.load_policy_params(path)
-    return pp, norm, info
+    return jax.tree.map(lambda x: x[0], ckpt.load_policy_params(path)[3]["state"])
 
 
 def test_init_from_starts_from_saved_networks(full_run, tmp_path, capsys):
@@ -163,8 +164,7 @@ def test_init_from_starts_from_saved_networks(full_run, tmp_path, capsys):
 
     src, _ = full_run
     before = _snapshot(src)
-    _, _, info_src = _params(src)
-    s_src = jax.tree.map(lambda x: x[0], info_src["state"])
+    s_src = _run0_state(src)
     exported = ckpt.export_policy(src, tmp_path / "p")
     for name, origin in (("from_run", src), ("from_export", exported)):
         d = tmp_path / name
@@ -173,8 +173,7 @@ def test_init_from_starts_from_saved_networks(full_run, tmp_path, capsys):
                            f"init_from={origin}"])  # fmt: skip
         assert s["exit_code"] == 0 and s["epochs"] == 2
         assert f"networks from {origin} (epoch 8, 256 steps)" in capsys.readouterr().out
-        _, _, info_new = _params(d)
-        s_new = jax.tree.map(lambda x: x[0], info_new["state"])
+        s_new = _run0_state(d)
         assert gap(s_new.policy_params, s_src.policy_params) < 0.01  # 8 Adam steps of lr 3e-4
         value_gap = gap(s_new.value_params, s_src.value_params)
         assert (value_gap < 0.03) if origin == src else (value_gap > 0.1), (name, value_gap)
