@@ -1,33 +1,42 @@
 # Issue 5: JAKA press-the-button PPO runs on one GPU, side by side, each T seconds of training
 # (time_limit_s: a checkpointed stop), then the exported policy and bench/robot_distance.py over
-# 96 deterministic episodes. $OUT/<job>.tgz: log (with the robot_distance table), metrics.csv,
+# N deterministic episodes. $OUT/<job>.tgz: log (with the robot_distance table), metrics.csv,
 # learning curve, configs, exported policy/.
-#   usage: T=130 [U=64 MB=4] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh  (also: jaka-bonus)
+#   usage: T=130 [U=64 MB=4 N=96] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh
+#   jobs: jaka, jaka-long, jaka-bonus (paper preset, session 5); jaka2k, jaka2k-g995 (2000-step
+#   episodes, Brax-style minibatch PPO, session 7); at most two at once (see experts.sh)
 source ${PRELUDE:-bench/gpu/prelude.sh}
 T=${T:-130}
-U=${U:-250}  # steps per env per epoch (short runs: 64, for more PPO epochs in T)
+U=${U:-250}  # paper-preset jobs: steps per env per epoch (short runs: 64, for more PPO epochs in T)
 MB=${MB:-8}
+N=${N:-96}
 JOBS=${JOBS:-jaka jaka-long}
-# per job: episode length and extra overrides. jaka-long: 500-step episodes, so the button is free
-# again after the obstacle's sweep (the 250-step policy never presses when the obstacle comes)
-declare -A EP=([jaka]=250 [jaka-long]=500 [jaka-bonus]=250)
-declare -A EXTRA=([jaka]="" [jaka-long]="" [jaka-bonus]="++env.overrides.press_bonus=50.0")
 # the paper preset that reached 47 % pressed on the CPU (16 envs), with 64x the envs
-COMMON="env=jaka preset=paper ppo.num_envs=1024 ppo.unroll_length=$U
-  ppo.num_minibatches=$MB ppo.update_epochs=10 total_steps=1000000000 epochs_per_chunk=10
-  logging.progress=false logging.tensorboard=false num_eval_envs=16"
+PAPER="preset=paper ppo.num_envs=1024 ppo.unroll_length=$U ppo.num_minibatches=$MB
+  ppo.update_epochs=10 epochs_per_chunk=10"
+# Brax-style: many minibatch SGD steps per epoch, no KL stop (PPO on the paper preset was bounded
+# by its number of epochs, session 5); rewards (up to ~19 per step) scaled to ~1
+BRAX="preset=massive ppo.num_envs=2048 ppo.unroll_length=64 ppo.num_minibatches=32
+  ppo.update_epochs=4 ppo.reward_scaling=0.1 epochs_per_chunk=25"
+# per job: episode length and overrides. jaka-long: 500-step episodes, so the button is free
+# again after the obstacle's sweep (the 250-step policy never presses when the obstacle comes)
+declare -A EP=([jaka]=250 [jaka-long]=500 [jaka-bonus]=250 [jaka2k]=2000 [jaka2k-g995]=2000)
+declare -A ARGS=([jaka]="$PAPER" [jaka-long]="$PAPER"
+  [jaka-bonus]="$PAPER ++env.overrides.press_bonus=50.0"
+  [jaka2k]="$BRAX ppo.gamma=0.99" [jaka2k-g995]="$BRAX ppo.gamma=0.995")
+COMMON="env=jaka total_steps=10000000000 logging.progress=false logging.tensorboard=false
+  num_eval_envs=16"
 mkdir -p /tmp/r
 one() {
   local j=$1 d=/tmp/r/$1
-  timeout $((T + 90)) python3 -m experiments.run $COMMON env.episode_length=${EP[$j]} ${EXTRA[$j]} \
-    time_limit_s=$T \
-    logging.run_dir=$d > /tmp/r/$j.log 2>&1
+  timeout $((T + 90)) python3 -m experiments.run $COMMON ${ARGS[$j]} env.episode_length=${EP[$j]} \
+    time_limit_s=$T logging.run_dir=$d > /tmp/r/$j.log 2>&1
   python3 -c "from demoppo_jax import checkpoint as c; c.export_policy('$d', '$d/policy')" \
     >> /tmp/r/$j.log 2>&1
-  timeout 90 python3 bench/robot_distance.py $d/policy 96 >> /tmp/r/$j.log 2>&1
+  timeout 120 python3 bench/robot_distance.py $d/policy $N >> /tmp/r/$j.log 2>&1
   tar czf $OUT/$j.tgz -C /tmp/r $j.log $(cd /tmp/r && ls -d $j/metrics.csv $j/learning_curve.png \
     $j/summary.json $j/train_config.json $j/config.yaml $j/policy 2>/dev/null)
 }
 for j in $JOBS; do one $j & done
 wait
-for j in $JOBS; do echo "=== $j"; grep -v -i -e warp -e warn -e "^ *$" /tmp/r/$j.log | tail -12; done
+for j in $JOBS; do echo "=== $j"; grep -v -i -e warp -e warn -e "^ *$" /tmp/r/$j.log | tail -14; done
