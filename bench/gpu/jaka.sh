@@ -1,7 +1,7 @@
 # Issue 5: JAKA press-the-button PPO runs on one GPU, side by side, each T seconds of training
 # (time_limit_s: a checkpointed stop), then the exported policy and bench/robot_distance.py over
 # N deterministic episodes. $OUT/<job>.tgz: log (with the robot_distance table), metrics.csv,
-# learning curve, configs, exported policy/.
+# learning curve, configs, exported policy/, checkpoints/ (RESUME=<dir of a run dir>: resume= those).
 #   usage: T=130 [U=64 MB=4 N=96] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh
 #   jobs: jaka, jaka-long, jaka-bonus (paper preset, session 5); jaka2k, jaka2k-g995 (2000-step
 #   episodes, Brax-style minibatch PPO, session 7); at most two at once (see experts.sh)
@@ -29,13 +29,18 @@ COMMON="env=jaka total_steps=10000000000 logging.progress=false logging.tensorbo
 mkdir -p /tmp/r
 one() {
   local j=$1 d=/tmp/r/$1
-  timeout $((T + 90)) python3 -m experiments.run $COMMON ${ARGS[$j]} env.episode_length=${EP[$j]} \
-    time_limit_s=$T logging.run_dir=$d > /tmp/r/$j.log 2>&1
+  if [ -n "$RESUME" ]; then  # continue a carried run dir (its settings; only the time changes)
+    cp -r $RESUME/$j $d && rm -rf $d/policy && timeout $((T + 90)) python3 -m experiments.run resume=$d time_limit_s=$T \
+      > /tmp/r/$j.log 2>&1
+  else
+    timeout $((T + 90)) python3 -m experiments.run $COMMON ${ARGS[$j]} \
+      env.episode_length=${EP[$j]} time_limit_s=$T logging.run_dir=$d > /tmp/r/$j.log 2>&1
+  fi
   python3 -c "from demoppo_jax import checkpoint as c; c.export_policy('$d', '$d/policy')" \
     >> /tmp/r/$j.log 2>&1
   timeout 120 python3 bench/robot_distance.py $d/policy $N >> /tmp/r/$j.log 2>&1
   tar czf $OUT/$j.tgz -C /tmp/r $j.log $(cd /tmp/r && ls -d $j/metrics.csv $j/learning_curve.png \
-    $j/summary.json $j/train_config.json $j/config.yaml $j/policy 2>/dev/null)
+    $j/summary.json $j/train_config.json $j/config.yaml $j/policy $j/checkpoints 2>/dev/null)
 }
 for j in $JOBS; do one $j & done
 wait
