@@ -22,6 +22,7 @@ class Transition:
     done: jax.Array  # 1 if the episode ended at this step (terminated or truncated)
     episode_return: jax.Array  # finished episode's return where done
     episode_length: jax.Array  # finished episode's length where done
+    diverged: jax.Array  # 1 if the simulation diverged at this step (ended as a termination)
 
 
 def unroll(env, networks, policy_params, normalizer, env_state: State, key, length: int):
@@ -44,6 +45,7 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
             done=nstate.done,
             episode_return=nstate.info["episode_return"],
             episode_length=nstate.info["episode_length"],
+            diverged=nstate.info["diverged"],
         )
         return nstate, tr
 

@@ -79,6 +79,9 @@ class PPOConfig:
     max_grad_norm: float = 0.5  # global-norm gradient clipping (both optimizers); 0 = off
     reward_scaling: float = 1.0  # rewards are multiplied by this before GAE
     normalize_observations: bool = True  # running mean/std normaliser inside the networks
+    # clip of the normalised observations to [-obs_clip, obs_clip]; None = off (Brax). A feature
+    # constant so far has its std clamped at 1e-6, so its first change normalises to ~1e5+
+    obs_clip: float | None = None
     normalize_advantages: bool = True  # advantages standardised over the batch
     policy_hidden: tuple[int, ...] = (64, 64)  # policy MLP widths
     value_hidden: tuple[int, ...] = (64, 64)  # value MLP widths
@@ -110,6 +113,10 @@ class PPOConfig:
             v = getattr(self, name)
             _check(0.0 <= v <= 1.0, f"ppo.{name} must be in [0, 1], got {v!r}")
         _check(self.clip_eps > 0, f"ppo.clip_eps must be > 0, got {self.clip_eps!r}")
+        _check(
+            self.obs_clip is None or self.obs_clip > 0,
+            f"ppo.obs_clip must be > 0 or null (off), got {self.obs_clip!r}",
+        )
         for name in ("target_kl", "entropy_coef", "max_grad_norm"):
             v = getattr(self, name)
             _check(v >= 0 and math.isfinite(v), f"ppo.{name} must be >= 0, got {v!r}")
@@ -229,6 +236,9 @@ class TrainConfig:
     env: str = "hopper"  # registered env name (envs.names())
     env_overrides: tuple[tuple[str, Any], ...] = ()  # (key, value) pairs for envs.make
     episode_length: int | None = None  # time limit; None -> the env's default
+    # a step with |obs| above this or a non-finite obs/reward ends its episode as diverged
+    # (envs.TrainingEnv); None = off, a NaN observation then stops the run
+    diverged_obs_limit: float | None = 1e6
     total_steps: int = 200_000  # env steps per seed (rounded up to whole chunks)
     epochs_per_chunk: int = 5  # epochs per compiled lax.scan chunk (host loop granularity)
     seed: int = 0  # base seed; run i uses seed + i
@@ -281,6 +291,12 @@ class TrainConfig:
         _check(
             self.episode_length is None or self.episode_length >= 1,
             f"episode_length must be >= 1, got {self.episode_length!r}",
+        )
+        _check(
+            self.diverged_obs_limit is None
+            or (_TYPES["float"][0](self.diverged_obs_limit) and self.diverged_obs_limit > 0),
+            f"env.diverged_obs_limit must be a number > 0 or null (off), got "
+            f"{self.diverged_obs_limit!r}",
         )
         self.ppo.validate()
         _check(

@@ -81,6 +81,7 @@ class PPONetworks:
     action_size: int
     action_transform: str
     normalize_observations: bool
+    obs_clip: float | None = None  # |normalised obs| clip (None = off)
 
     def init(self, key: jax.Array):
         kp, kv = jax.random.split(key)
@@ -93,7 +94,7 @@ class PPONetworks:
     def normalize(self, normalizer, obs: jax.Array) -> jax.Array:
         if not self.normalize_observations:
             return obs
-        return running_statistics.normalize(obs, normalizer)
+        return running_statistics.normalize(obs, normalizer, max_abs_value=self.obs_clip)
 
     def dist_params(self, policy_params, normalizer, obs):
         return self.policy.apply(policy_params, self.normalize(normalizer, obs))
@@ -145,4 +146,5 @@ def make_networks(obs_size: int, action_size: int, cfg) -> PPONetworks:
         action_size=action_size,
         action_transform=cfg.action_transform,
         normalize_observations=cfg.normalize_observations,
+        obs_clip=cfg.obs_clip,
     )

@@ -135,6 +135,7 @@ class Trainer:
                     metrics["train/policy_loss"] + metrics["train/value_loss"]
                 ).astype(jnp.float32),
                 "health/finite_obs": _finite(traj.obs).astype(jnp.float32),
+                "health/diverged_steps": jnp.sum(traj.diverged),  # env steps reset as diverged
             }
         )
         new = ts.replace(
@@ -338,7 +339,7 @@ def make_env(config: TrainConfig):
     """The batched training env for ``config`` (time limit, truncation, auto-reset)."""
     env = envs_registry.make(config.env, **dict(config.env_overrides))
     length = config.episode_length or env.episode_length
-    return envs_registry.TrainingEnv(env, length)
+    return envs_registry.TrainingEnv(env, length, obs_limit=config.diverged_obs_limit)
 
 
 def make_train(config: TrainConfig, demos: lfd.DemoFrames | None = None, env=None) -> Trainer:

@@ -13,7 +13,13 @@
   computes the reset every step). An env that ends twice within one epoch restarts from the
   same pooled state both times;
 * ``info['episode_return'] / info['episode_length']`` hold the running return/length; on a
-  done step they hold the finished episode's totals (zeroed on the next step).
+  done step they hold the finished episode's totals (zeroed on the next step);
+* a step whose observation or reward is non-finite or whose observation exceeds ``obs_limit``
+  (``None``: no check)
+  in magnitude (a diverged simulation, e.g. an arm pinned between a mocap obstacle and the
+  floor) *terminates* the episode with reward 0 and a zeroed final observation, marked in
+  ``info['diverged']``; the env restarts from its pooled state, so one bad env among
+  thousands cannot poison the normaliser or the loss.
 """
 
 from __future__ import annotations
@@ -35,9 +41,11 @@ def _where_batch(done: jax.Array, x: jax.Array, y: jax.Array) -> jax.Array:
 class TrainingEnv:
     """Batched env with episode limit, truncation and fresh-state auto-reset."""
 
-    def __init__(self, env: Env, episode_length: int):
+    def __init__(self, env: Env, episode_length: int, obs_limit: float | None = 1e6):
         self.env = env
         self.episode_length = int(episode_length)
+        # |obs| above it counts as a diverged simulation; None: no check (diverged always 0)
+        self.obs_limit = None if obs_limit is None else float(obs_limit)
         # eval_shape: Brax's observation_size runs an un-jitted reset (~20 s for MJX on CPU).
         obs = jax.eval_shape(env.reset, jax.random.PRNGKey(0)).obs
         self.observation_size = int(obs.shape[-1])
@@ -72,6 +80,7 @@ class TrainingEnv:
             reset_pool=self._pool(keys[:, 2]),
             steps=jnp.zeros((b,), jnp.int32),
             truncation=zeros,
+            diverged=zeros,
             final_obs=state.obs,
             episode_return=zeros,
             episode_length=zeros,
@@ -80,24 +89,29 @@ class TrainingEnv:
 
     def step(self, state: State, action: jax.Array) -> State:
         """state: batched State, action: [B, A] in [-1, 1]."""
-        own = ("reset_rng", "reset_pool", "steps", "truncation", "final_obs", "episode_return",
-               "episode_length")  # fmt: skip
+        own = ("reset_rng", "reset_pool", "steps", "truncation", "diverged", "final_obs",
+               "episode_return", "episode_length")  # fmt: skip
         prev_done = state.done
         inner_info = {k: v for k, v in state.info.items() if k not in own}
         with jax.named_scope("physics"):
             nstate = jax.vmap(self.env.step)(state.replace(info=inner_info), action)
         nstate = jax.tree.map(_strong, nstate)
         steps = state.info["steps"] + 1
-        terminated = nstate.done.astype(jnp.float32)
+        if self.obs_limit is None:
+            diverged = jnp.zeros_like(steps, jnp.float32)
+        else:
+            obs_ok = jnp.all(jnp.abs(nstate.obs) <= self.obs_limit, axis=-1)  # False for NaN
+            diverged = 1.0 - (obs_ok & jnp.isfinite(nstate.reward)).astype(jnp.float32)
+        terminated = jnp.maximum(nstate.done.astype(jnp.float32), diverged)
         truncation = jnp.where(steps >= self.episode_length, 1.0 - terminated, 0.0)
         done = jnp.maximum(terminated, truncation)
-        reward = nstate.reward.astype(jnp.float32)
+        reward = jnp.where(diverged > 0, 0.0, nstate.reward.astype(jnp.float32))
         ep_return = state.info["episode_return"] * (1.0 - prev_done) + reward
         ep_length = state.info["episode_length"] * (1.0 - prev_done) + 1.0
 
         pool = state.info["reset_pool"]
         sel = lambda x, y: _where_batch(done > 0, x, y)  # noqa: E731
-        final_obs = nstate.obs
+        final_obs = _where_batch(diverged > 0, jnp.zeros_like(nstate.obs), nstate.obs)
         nstate = nstate.replace(
             pipeline_state=jax.tree.map(sel, pool["pipeline_state"], nstate.pipeline_state),
             obs=sel(pool["obs"], nstate.obs),
@@ -109,6 +123,7 @@ class TrainingEnv:
             reset_pool=pool,
             steps=jnp.where(done > 0, 0, steps),
             truncation=truncation,
+            diverged=diverged,
             final_obs=final_obs,
             episode_return=ep_return,
             episode_length=ep_length,

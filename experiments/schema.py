@@ -21,6 +21,8 @@ class EnvSchema:
     name: str = MISSING  # registered env (envs.names())
     episode_length: int | None = None  # time limit; null -> the env's default
     overrides: dict[str, Any] = field(default_factory=dict)  # env config keys (envs.default_config)
+    # |obs| above it, or a non-finite obs/reward, ends the episode as diverged; null = off
+    diverged_obs_limit: float | None = 1e6
 
 
 @dataclass
@@ -40,6 +42,7 @@ class PPOSchema:
     max_grad_norm: float = 0.5
     reward_scaling: float = 1.0
     normalize_observations: bool = True
+    obs_clip: float | None = None
     normalize_advantages: bool = True
     policy_hidden: list[int] = field(default_factory=lambda: [64, 64])
     value_hidden: list[int] = field(default_factory=lambda: [64, 64])
@@ -119,6 +122,7 @@ def to_train_config(cfg: DictConfig) -> TrainConfig:
         env=c["env"]["name"],
         env_overrides=tuple(sorted((k, _tuple(v)) for k, v in c["env"]["overrides"].items())),
         episode_length=c["env"]["episode_length"],
+        diverged_obs_limit=c["env"]["diverged_obs_limit"],
         total_steps=c["total_steps"],
         epochs_per_chunk=c["epochs_per_chunk"],
         seed=c["seed"],

@@ -200,8 +200,10 @@ def test_first_nonfinite_names_cause_run_seed_and_ratio():
 def test_nan_stops_the_run_and_keeps_last_good_checkpoint(nan_overrides, tmp_path, capsys,
                                                           monkeypatch):  # fmt: skip
     """Policy: a NaN in ANY vmapped run stops the whole job; every run's results up to the last
-    good chunk (metrics.csv rows, checkpoint) are kept intact; exit status 3."""
+    good chunk (metrics.csv rows, checkpoint) are kept intact; exit status 3. (The env's NaN
+    observations stand in for one the divergence guard cannot catch, so the guard is off.)"""
     ov, bad = nan_overrides
+    ov = ov + ["env.diverged_obs_limit=null"]
     good = 1 - bad
     # 4 clean epochs (the NaN starts at epoch 5), then continue into the NaN via the real CLI
     d = tmp_path / "nan"
@@ -240,6 +242,24 @@ def test_nan_stops_the_run_and_keeps_last_good_checkpoint(nan_overrides, tmp_pat
     for a, b in zip(jax.tree.leaves(st1), jax.tree.leaves(st2), strict=True):
         np.testing.assert_array_equal(a, b)  # the healthy seed's saved state is intact
     assert all(np.isfinite(x[good]).all() for x in jax.tree.leaves(st2.policy_params))
+
+
+def test_diverged_envs_restart_and_the_run_goes_on(nan_overrides, tmp_path):
+    """Default guard: the poisoned envs' episodes end as diverged at step 65 (epoch 5) and
+    restart from the reset pool (and again 65 steps later); the job finishes with finite
+    parameters and logs the diverged steps of the poisoned run only."""
+    ov, bad = nan_overrides
+    d = tmp_path / "diverged"
+    s = _train(ov + ["total_steps=256", f"logging.run_dir={d}"])
+    assert (s["exit_code"], s["status"], s["epochs"]) == (0, "done", 8), s
+    div = {(int(r["epoch"]), int(r["run"])): float(r["health/diverged_steps"]) for r in _rows(d)}
+    assert [div[e, bad] > 0 for e in range(1, 9)] == [False] * 4 + [True] + [False] * 3
+    assert all(div[e, 1 - bad] == 0 for e in range(1, 9))
+    rows = _rows(d)
+    assert all(float(r["health/finite_obs"]) == 1 and float(r["health/finite_loss"]) == 1
+               for r in rows)  # fmt: skip
+    st, _, _ = ckpt.restore(d, _abstract(d))
+    assert all(np.isfinite(x).all() for x in jax.tree.leaves(st.policy_params))
 
 
 # ----- 2. signals and kill -9 ------------------------------------------------------------------

@@ -17,6 +17,8 @@ entropy_coef: 1.0e-2      # Brax Ant
 max_grad_norm: 1.0
 reward_scaling: 10.0      # Brax Ant
 normalize_observations: true
+obs_clip: 10.0            # |normalised obs| <= 10 (not in Brax): a feature constant so far (std
+                          # clamped at 1e-6) normalises to ~1e5 when it first changes
 normalize_advantages: true
 policy_hidden: [32, 32, 32, 32]          # Brax PPO defaults
 value_hidden: [256, 256, 256, 256, 256]

@@ -16,6 +16,7 @@ entropy_coef: 0.0         # no entropy bonus (SpinningUp)
 max_grad_norm: 0.5        # global-norm clipping of each optimizer's gradient
 reward_scaling: 1.0       # rewards x this before GAE
 normalize_observations: true   # running mean/std inside the networks (saved with the policy)
+obs_clip: null            # |normalised obs| clip; null = off (Brax's normaliser)
 normalize_advantages: true     # standardise advantages over the batch
 policy_hidden: [64, 64]   # policy MLP
 value_hidden: [64, 64]    # value MLP

@@ -15,6 +15,7 @@ entropy_coef: 0.0
 max_grad_norm: 0.5
 reward_scaling: 1.0
 normalize_observations: true
+obs_clip: null            # |normalised obs| clip; null = off (Brax's normaliser)
 normalize_advantages: true
 policy_hidden: [16, 16]
 value_hidden: [16, 16]
