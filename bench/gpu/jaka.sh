@@ -38,9 +38,13 @@ one() {
   fi
   python3 -c "from demoppo_jax import checkpoint as c; c.export_policy('$d', '$d/policy')" \
     >> /tmp/r/$j.log 2>&1
+  pack $j  # once before the evaluation too, in case the call's time runs out during it
   timeout 120 python3 bench/robot_distance.py $d/policy $N >> /tmp/r/$j.log 2>&1
-  tar czf $OUT/$j.tgz -C /tmp/r $j.log $(cd /tmp/r && ls -d $j/metrics.csv $j/learning_curve.png \
-    $j/summary.json $j/train_config.json $j/config.yaml $j/policy $j/checkpoints 2>/dev/null)
+  pack $j
+}
+pack() {
+  tar czf $OUT/$1.tgz -C /tmp/r $1.log $(cd /tmp/r && ls -d $1/metrics.csv $1/learning_curve.png \
+    $1/summary.json $1/train_config.json $1/config.yaml $1/policy $1/checkpoints 2>/dev/null)
 }
 for j in $JOBS; do one $j & done
 wait
