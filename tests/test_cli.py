@@ -110,6 +110,8 @@ BAD = [
     (["matmul_precision=fast"], "matmul_precision"),
     (["ppo.network_precision=fp8"], r"ppo.network_precision must be one of default, high, highest"),
     (["time_limit_s=0"], "time_limit_s must be > 0"),
+    (["env.diverged_obs_limit=-1"], r"env.diverged_obs_limit must be a number > 0 or null"),
+    (["ppo.obs_clip=0"], r"ppo.obs_clip must be > 0 or null"),
 ]
 
 

@@ -301,3 +301,17 @@ def test_network_matmuls_keep_their_precision_under_a_global_highest(prec):
     # 4 Dense layers (2 policy, 2 value) at ``prec`` + the unannotated one at HIGHEST
     expected = {"DEFAULT": 4, "HIGHEST": 1} if prec == "default" else {"HIGHEST": 5}
     assert {k: found.count(k) for k in set(found)} == expected, found
+
+
+def test_obs_clip_bounds_a_feature_that_was_constant():
+    """A feature constant so far (JAKA's press depth, 0 until a first press) has its std clamped
+    at 1e-6 by the running statistics, so its first change normalises to ~1e5; ``obs_clip``
+    bounds it (and leaves ordinary features alone)."""
+    batch = jnp.array([[0.0, -1.0], [0.0, 1.0]])  # feature 0 constant, feature 1 has std 1
+    obs = jnp.array([[0.5, 0.5]])
+    for clip, want in ((None, 0.5 / 1e-6), (10.0, 10.0)):
+        net = make_networks(2, 1, PPOConfig(policy_hidden=(2,), value_hidden=(2,), obs_clip=clip))
+        norm = running_statistics.update(net.init_normalizer(), batch)
+        np.testing.assert_allclose(net.normalize(norm, obs), [[want, 0.5]], rtol=1e-3)
+    with pytest.raises(ValueError, match="ppo.obs_clip must be > 0 or null"):
+        PPOConfig(obs_clip=0.0).validate()
