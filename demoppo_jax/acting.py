@@ -32,7 +32,7 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
         with jax.named_scope("policy"):
             action, raw, logp = networks.sample(policy_params, normalizer, state.obs, k)
         with jax.named_scope("env_step"):
-            nstate = env.step(state, action)
+            nstate, diverged = env.step_diverged(state, action)
         trunc = nstate.info["truncation"]
         tr = Transition(
             obs=state.obs,
@@ -45,7 +45,7 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
             done=nstate.done,
             episode_return=nstate.info["episode_return"],
             episode_length=nstate.info["episode_length"],
-            diverged=nstate.info["diverged"],
+            diverged=diverged,
         )
         return nstate, tr
 

@@ -17,8 +17,8 @@
 * a step whose observation or reward is non-finite or whose observation exceeds ``obs_limit``
   (``None``: no check)
   in magnitude (a diverged simulation, e.g. an arm pinned between a mocap obstacle and the
-  floor) *terminates* the episode with reward 0 and a zeroed final observation, marked in
-  ``info['diverged']``; the env restarts from its pooled state, so one bad env among
+  floor) *terminates* the episode with reward 0 and a zeroed final observation (flagged by
+  ``step_diverged``); the env restarts from its pooled state, so one bad env among
   thousands cannot poison the normaliser or the loss.
 """
 
@@ -80,7 +80,6 @@ class TrainingEnv:
             reset_pool=self._pool(keys[:, 2]),
             steps=jnp.zeros((b,), jnp.int32),
             truncation=zeros,
-            diverged=zeros,
             final_obs=state.obs,
             episode_return=zeros,
             episode_length=zeros,
@@ -89,8 +88,13 @@ class TrainingEnv:
 
     def step(self, state: State, action: jax.Array) -> State:
         """state: batched State, action: [B, A] in [-1, 1]."""
-        own = ("reset_rng", "reset_pool", "steps", "truncation", "diverged", "final_obs",
-               "episode_return", "episode_length")  # fmt: skip
+        return self.step_diverged(state, action)[0]
+
+    def step_diverged(self, state: State, action: jax.Array) -> tuple[State, jax.Array]:
+        """``step``, plus the [B] flags of the envs whose simulation diverged at this step (not
+        kept in the state, whose structure stays that of older checkpoints)."""
+        own = ("reset_rng", "reset_pool", "steps", "truncation", "final_obs", "episode_return",
+               "episode_length")  # fmt: skip
         prev_done = state.done
         inner_info = {k: v for k, v in state.info.items() if k not in own}
         with jax.named_scope("physics"):
@@ -123,9 +127,8 @@ class TrainingEnv:
             reset_pool=pool,
             steps=jnp.where(done > 0, 0, steps),
             truncation=truncation,
-            diverged=diverged,
             final_obs=final_obs,
             episode_return=ep_return,
             episode_length=ep_length,
         )
-        return nstate.replace(done=done, reward=reward, info=info)
+        return nstate.replace(done=done, reward=reward, info=info), diverged
