@@ -69,3 +69,16 @@ def test_truncation_is_not_termination():
     assert float(s2.done[0]) == 1.0 and float(s2.info["truncation"][0]) == 1.0
     assert int(s2.info["steps"][0]) == 0 and float(s2.info["episode_length"][0]) == 2.0
     assert not np.allclose(np.asarray(s2.obs), np.asarray(s2.info["final_obs"]))
+
+
+def test_wrapper_state_keys_are_the_checkpoint_format():
+    """The env state is saved whole in every checkpoint: a new key in it makes older run dirs
+    unrestorable (resume=, evaluate, warm starts), so extra per-step outputs stay out of it
+    (as ``step_diverged``'s flags do). Changing this set needs a checkpoint migration."""
+    w = envs.TrainingEnv(envs.make("probe_reach"), 2)
+    s = w.reset(jax.random.split(jax.random.PRNGKey(0), 1))
+    own = {"reset_rng", "reset_pool", "steps", "truncation", "final_obs", "episode_return",
+           "episode_length"}  # fmt: skip
+    assert set(s.info) - set(envs.make("probe_reach").reset(jax.random.PRNGKey(0)).info) == own
+    s1, diverged = w.step_diverged(s, jnp.zeros((1, 2)))
+    assert jax.tree.structure(s1) == jax.tree.structure(s) and float(diverged[0]) == 0.0
