@@ -293,8 +293,7 @@ class TrainConfig:
             f"episode_length must be >= 1, got {self.episode_length!r}",
         )
         _check(
-            self.diverged_obs_limit is None
-            or (_TYPES["float"][0](self.diverged_obs_limit) and self.diverged_obs_limit > 0),
+            self.diverged_obs_limit is None or self.diverged_obs_limit > 0,
             f"env.diverged_obs_limit must be a number > 0 or null (off), got "
             f"{self.diverged_obs_limit!r}",
         )

@@ -15,11 +15,10 @@
 * ``info['episode_return'] / info['episode_length']`` hold the running return/length; on a
   done step they hold the finished episode's totals (zeroed on the next step);
 * a step whose observation or reward is non-finite or whose observation exceeds ``obs_limit``
-  (``None``: no check)
-  in magnitude (a diverged simulation, e.g. an arm pinned between a mocap obstacle and the
-  floor) *terminates* the episode with reward 0 and a zeroed final observation (flagged by
-  ``step_diverged``); the env restarts from its pooled state, so one bad env among
-  thousands cannot poison the normaliser or the loss.
+  in magnitude (``None``: no check; a diverged simulation, e.g. an arm pinned between a mocap
+  obstacle and the floor) *terminates* the episode with reward 0 and a zeroed final
+  observation (flagged by ``step_diverged``); the env restarts from its pooled state, so one
+  bad env among thousands cannot poison the normaliser or the loss.
 """
 
 from __future__ import annotations
