@@ -252,10 +252,10 @@ def test_diverged_envs_restart_and_the_run_goes_on(nan_overrides, tmp_path):
     d = tmp_path / "diverged"
     s = _train(ov + ["total_steps=256", f"logging.run_dir={d}"])
     assert (s["exit_code"], s["status"], s["epochs"]) == (0, "done", 8), s
-    div = {(int(r["epoch"]), int(r["run"])): float(r["health/diverged_steps"]) for r in _rows(d)}
+    rows = _rows(d)
+    div = {(int(r["epoch"]), int(r["run"])): float(r["health/diverged_steps"]) for r in rows}
     assert [div[e, bad] > 0 for e in range(1, 9)] == [False] * 4 + [True] + [False] * 3
     assert all(div[e, 1 - bad] == 0 for e in range(1, 9))
-    rows = _rows(d)
     assert all(float(r["health/finite_obs"]) == 1 and float(r["health/finite_loss"]) == 1
                for r in rows)  # fmt: skip
     st, _, _ = ckpt.restore(d, _abstract(d))
