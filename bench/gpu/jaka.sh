@@ -4,7 +4,8 @@
 # learning curve, configs, exported policy/, checkpoints/ (RESUME=<dir of a run dir>: resume= those).
 #   usage: T=130 [U=64 MB=4 N=96] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh
 #   jobs: jaka, jaka-long, jaka-bonus (paper preset, session 5); jaka2k, jaka2k-g995 (2000-step
-#   episodes, Brax-style minibatch PPO, session 7); at most two at once (see experts.sh)
+#   episodes, Brax-style minibatch PPO, session 7); jaka2k-lfd (jaka2k as DemoPPO, td_positive, on
+#   100 scripted episodes recorded first, inside its T); at most two at once (see experts.sh)
 source ${PRELUDE:-bench/gpu/prelude.sh}
 T=${T:-130}
 U=${U:-250}  # paper-preset jobs: steps per env per epoch (short runs: 64, for more PPO epochs in T)
@@ -17,13 +18,16 @@ PAPER="preset=paper ppo.num_envs=1024 ppo.unroll_length=$U ppo.num_minibatches=$
 # Brax-style: many minibatch SGD steps per epoch, no KL stop (PPO on the paper preset was bounded
 # by its number of epochs, session 5); rewards (up to ~19 per step) scaled to ~1
 BRAX="preset=massive ppo.num_envs=2048 ppo.unroll_length=64 ppo.num_minibatches=32
-  ppo.update_epochs=4 ppo.reward_scaling=0.1 epochs_per_chunk=25"
+  ppo.update_epochs=4 ppo.reward_scaling=0.1 epochs_per_chunk=10"
 # per job: episode length and overrides. jaka-long: 500-step episodes, so the button is free
 # again after the obstacle's sweep (the 250-step policy never presses when the obstacle comes)
-declare -A EP=([jaka]=250 [jaka-long]=500 [jaka-bonus]=250 [jaka2k]=2000 [jaka2k-g995]=2000)
+declare -A EP=([jaka]=250 [jaka-long]=500 [jaka-bonus]=250 [jaka2k]=2000 [jaka2k-g995]=2000
+  [jaka2k-lfd]=2000)
 declare -A ARGS=([jaka]="$PAPER" [jaka-long]="$PAPER"
   [jaka-bonus]="$PAPER ++env.overrides.press_bonus=50.0"
-  [jaka2k]="$BRAX ppo.gamma=0.99" [jaka2k-g995]="$BRAX ppo.gamma=0.995")
+  [jaka2k]="$BRAX ppo.gamma=0.99" [jaka2k-g995]="$BRAX ppo.gamma=0.995"
+  [jaka2k-lfd]="$BRAX ppo.gamma=0.99 lfd.ratio=0.2 lfd.advantage=td_positive lfd.stop_epoch=60
+    lfd.demos=/tmp/r/scripted.npz")
 COMMON="env=jaka total_steps=10000000000 logging.progress=false logging.tensorboard=false
   num_eval_envs=16"
 mkdir -p /tmp/r
@@ -33,8 +37,14 @@ one() {
     cp -r $RESUME/$j $d && rm -rf $d/policy && timeout $((T + 90)) python3 -m experiments.run resume=$d time_limit_s=$T \
       > /tmp/r/$j.log 2>&1
   else
-    timeout $((T + 90)) python3 -m experiments.run $COMMON ${ARGS[$j]} \
-      env.episode_length=${EP[$j]} time_limit_s=$T logging.run_dir=$d > /tmp/r/$j.log 2>&1
+    local t=$T t0=$SECONDS
+    if [[ $j == *-lfd ]]; then  # record the demonstrations first, on the same 2000-step episodes
+      timeout 200 python3 -m experiments.make_demos env=jaka expert.algo=scripted \
+        env.episode_length=${EP[$j]} out=/tmp/r/scripted.npz > /tmp/r/$j.demos.log 2>&1
+      t=$((T - SECONDS + t0))
+    fi
+    timeout $((t + 90)) python3 -m experiments.run $COMMON ${ARGS[$j]} \
+      env.episode_length=${EP[$j]} time_limit_s=$t logging.run_dir=$d > /tmp/r/$j.log 2>&1
   fi
   python3 -c "from demoppo_jax import checkpoint as c; c.export_policy('$d', '$d/policy')" \
     >> /tmp/r/$j.log 2>&1
@@ -43,7 +53,7 @@ one() {
   pack $j
 }
 pack() {
-  tar czf $OUT/$1.tgz -C /tmp/r $1.log $(cd /tmp/r && ls -d $1/metrics.csv $1/learning_curve.png \
+  tar czf $OUT/$1.tgz -C /tmp/r $1.log $(cd /tmp/r && ls $1.demos.log 2>/dev/null) $(cd /tmp/r && ls -d $1/metrics.csv $1/learning_curve.png \
     $1/summary.json $1/train_config.json $1/config.yaml $1/policy $1/checkpoints 2>/dev/null)
 }
 for j in $JOBS; do one $j & done
