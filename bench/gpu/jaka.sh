@@ -1,7 +1,9 @@
 # Issue 5: JAKA press-the-button PPO runs on one GPU, side by side, each T seconds of training
 # (time_limit_s: a checkpointed stop), then the exported policy and bench/robot_distance.py over
 # N deterministic episodes. $OUT/<job>.tgz: log (with the robot_distance table), metrics.csv,
-# learning curve, configs, exported policy/, checkpoints/ (RESUME=<dir of a run dir>: resume= those).
+# learning curve, configs, exported policy/; the latest checkpoint in 15 MiB parts (files from $OUT
+# are at most 16 MiB; 2048 envs' state is ~23 MB) $OUT/<job>-ckpt.tgz.NN: join them with
+# `tar xzf <job>.tgz -C <dir>; cat <job>-ckpt.tgz.* | tar xz -C <dir>` (RESUME=<dir>: resume= them).
 #   usage: T=130 [U=64 MB=4 N=96] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh
 #   jobs: jaka, jaka-long, jaka-bonus (paper preset, session 5); jaka2k, jaka2k-g995 (2000-step
 #   episodes, Brax-style minibatch PPO, session 7); jaka2k-lfd (jaka2k as DemoPPO, td_positive, on
@@ -54,7 +56,10 @@ one() {
 }
 pack() {
   tar czf $OUT/$1.tgz -C /tmp/r $1.log $(cd /tmp/r && ls $1.demos.log 2>/dev/null) $(cd /tmp/r && ls -d $1/metrics.csv $1/learning_curve.png \
-    $1/summary.json $1/train_config.json $1/config.yaml $1/policy $1/checkpoints 2>/dev/null)
+    $1/summary.json $1/train_config.json $1/config.yaml $1/policy 2>/dev/null)
+  local last=$(ls /tmp/r/$1/checkpoints 2>/dev/null | sort -n | tail -1)
+  rm -f $OUT/$1-ckpt.tgz.*
+  [ -n "$last" ] && tar czf - -C /tmp/r $1/checkpoints/$last | split -b 15M -d - $OUT/$1-ckpt.tgz.
 }
 for j in $JOBS; do one $j & done
 wait
