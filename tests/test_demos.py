@@ -566,6 +566,19 @@ def test_shipped_expert_policies_load(env_name):
     assert act.shape == (3, trainer.env.action_size) and np.all(np.abs(act) <= 1.0)
 
 
+@pytest.mark.parametrize("name", ["ppo_2000steps", "ppo_2000steps_gpu"])
+def test_shipped_jaka_policies_load(name):
+    # demos/jaka/<name>/policy: warm starts (init_from=) and bench/robot_distance.py's input
+    from demoppo_jax import checkpoint as ckpt
+
+    path = Path(__file__).parents[1] / "demos" / "jaka" / name / "policy"
+    fn, trainer, info = ckpt.load_policy(path)
+    assert trainer.config.env == "jaka" and trainer.env.episode_length == 2000
+    assert info["train_steps"] >= 1_000_000
+    act = np.asarray(fn(jnp.zeros((3, trainer.env.observation_size))))
+    assert act.shape == (3, trainer.env.action_size) and np.all(np.abs(act) <= 1.0)
+
+
 def test_shipped_hopper_sac_expert_and_dataset():
     # demos/hopper/expert_sac/ (Brax SAC params) re-records the shipped demos/hopper/expert.npz
     from experiments.make_demos import _sac_policy
