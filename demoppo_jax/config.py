@@ -164,6 +164,9 @@ class LfDConfig:
     advantage: str = "td"  # D_p advantage: td (critic 1-step TD) | td_positive | constant
     advantage_constant: float = 1.0  # advantage given to every D_p frame in 'constant' mode
     coef: float = 1.0  # weight of the D_p term in the policy loss
+    # demo actions clipped to +-this before the policy's inverse transform: a tanh policy's
+    # target for a saturated demo action is atanh(limit) (0.995: 3.0; 1.0: atanh(1 - 1e-6) = 7.25)
+    action_limit: float = 1.0
 
     @property
     def enabled(self) -> bool:
@@ -227,6 +230,10 @@ class LfDConfig:
             f"lfd.advantage must be td, td_positive or constant; got {self.advantage!r}",
         )
         _check(self.coef >= 0, f"lfd.coef must be >= 0, got {self.coef!r}")
+        _check(
+            0.0 < self.action_limit <= 1.0,
+            f"lfd.action_limit must be in (0, 1], got {self.action_limit!r}",
+        )
 
 
 @dataclasses.dataclass(frozen=True)

@@ -142,8 +142,9 @@ def build_dp_batch(
         "lfd/act_threshold": h_act,
         "lfd/dp_advantage": jnp.sum(mask * adv) / jnp.maximum(n_sel, 1.0),
     }
+    target = jnp.clip(d_act, -cfg.action_limit, cfg.action_limit)  # selection used d_act as is
     batch = DpBatch(
-        obs=d_obs, raw_action=networks.env_action_to_raw(d_act), advantage=adv, mask=mask
+        obs=d_obs, raw_action=networks.env_action_to_raw(target), advantage=adv, mask=mask
     )
     return batch, metrics
 

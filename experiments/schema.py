@@ -70,6 +70,7 @@ class LfDSchema:
     advantage: str = "td"
     advantage_constant: float = 1.0
     coef: float = 1.0
+    action_limit: float = 1.0
 
 
 @dataclass

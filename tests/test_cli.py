@@ -112,6 +112,7 @@ BAD = [
     (["time_limit_s=0"], "time_limit_s must be > 0"),
     (["env.diverged_obs_limit=-1"], r"env.diverged_obs_limit must be a number > 0 or null"),
     (["ppo.obs_clip=0"], r"ppo.obs_clip must be > 0 or null"),
+    (["lfd.action_limit=1.5"], r"lfd.action_limit must be in \(0, 1\], got 1.5"),
 ]
 
 

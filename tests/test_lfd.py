@@ -75,6 +75,22 @@ def test_own_frames_are_all_selected(setup):
     assert all(np.any(np.all(e == row, -1)) for row in got)
 
 
+@pytest.mark.parametrize("limit,target", [(1.0, np.arctanh(1 - 1e-6)), (0.995, np.arctanh(0.995))])
+def test_action_limit_bounds_a_tanh_policys_demo_targets(setup, limit, target):
+    # saturated demo actions: the likelihood target is atanh(+-limit) (7.25 at 1.0, 2.99 at 0.995)
+    _, _, vp, norm, e_obs, e_act = setup
+    net = make_networks(
+        OBS, ACT, PPOConfig(policy_hidden=(8,), value_hidden=(8,), action_transform="tanh")
+    )
+    act = jnp.asarray(np.where(np.arange(N * ACT).reshape(N, ACT) % 2, 1.0, -1.0), jnp.float32)
+    cfg = LfDConfig(ratio=1.0, num_clusters=4, threshold=1.0, action_limit=limit)
+    dp, m = _select((net, None, vp, norm, e_obs, e_act), cfg, _demos(e_obs, act), 1.0)
+    raw = np.asarray(dp.raw_action)
+    np.testing.assert_allclose(np.abs(raw), target, rtol=1e-3)
+    np.testing.assert_array_equal(np.sign(raw), np.sign(np.asarray(act)))
+    assert float(m["lfd/sampled"]) == N
+
+
 def test_partial_ratio_samples_floor_ratio_n(setup):
     _, _, _, _, e_obs, e_act = setup
     dp, m = _select(setup, CFG, _demos(e_obs, e_act), 0.25)

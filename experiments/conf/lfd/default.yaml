@@ -16,3 +16,5 @@ decay: 0.97               # per-epoch factor of the exponential schedule
 advantage: td             # D_p advantage: td (critic 1-step TD, standardised like E's TD) | td_positive | constant (DAPG-style)
 advantage_constant: 1.0   # the advantage of every D_p frame in constant mode
 coef: 1.0                 # weight of the D_p term in the policy loss (eq. 5 uses 1)
+action_limit: 1.0         # demo actions clipped to +-this as likelihood targets only (a tanh policy's
+                          # target for a saturated +-1 is atanh(limit): 0.995 -> 3.0, 1.0 -> 7.25)
