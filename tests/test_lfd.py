@@ -82,7 +82,7 @@ def test_action_limit_bounds_a_tanh_policys_demo_targets(setup, limit, target):
     net = make_networks(
         OBS, ACT, PPOConfig(policy_hidden=(8,), value_hidden=(8,), action_transform="tanh")
     )
-    act = jnp.asarray(np.where(np.arange(N * ACT).reshape(N, ACT) % 2, 1.0, -1.0), jnp.float32)
+    act = jnp.tile(jnp.array([-1.0, 1.0]), (N, 1))  # every demo action saturated
     cfg = LfDConfig(ratio=1.0, num_clusters=4, threshold=1.0, action_limit=limit)
     dp, m = _select((net, None, vp, norm, e_obs, e_act), cfg, _demos(e_obs, act), 1.0)
     raw = np.asarray(dp.raw_action)

@@ -55,8 +55,8 @@ one() {
   pack $j
 }
 pack() {
-  tar czf $OUT/$1.tgz -C /tmp/r $1.log $(cd /tmp/r && ls $1.demos.log 2>/dev/null) $(cd /tmp/r && ls -d $1/metrics.csv $1/learning_curve.png \
-    $1/summary.json $1/train_config.json $1/config.yaml $1/policy 2>/dev/null)
+  tar czf $OUT/$1.tgz -C /tmp/r $1.log $(cd /tmp/r && ls -d $1.demos.log $1/metrics.csv \
+    $1/learning_curve.png $1/summary.json $1/train_config.json $1/config.yaml $1/policy 2>/dev/null)
   local last=$(ls /tmp/r/$1/checkpoints 2>/dev/null | sort -n | tail -1)
   rm -f $OUT/$1-ckpt.tgz.*
   [ -n "$last" ] && tar czf - -C /tmp/r $1/checkpoints/$last | split -b 15M -d - $OUT/$1-ckpt.tgz.
