@@ -25,11 +25,12 @@ BRAX="preset=massive ppo.num_envs=2048 ppo.unroll_length=64 ppo.num_minibatches=
 # again after the obstacle's sweep (the 250-step policy never presses when the obstacle comes)
 declare -A EP=([jaka]=250 [jaka-long]=500 [jaka-bonus]=250 [jaka2k]=2000 [jaka2k-g995]=2000
   [jaka2k-lfd]=2000)
+DEMOS=/tmp/r/scripted.npz  # the -lfd jobs' scripted demonstrations, recorded in the call
 declare -A ARGS=([jaka]="$PAPER" [jaka-long]="$PAPER"
   [jaka-bonus]="$PAPER ++env.overrides.press_bonus=50.0"
   [jaka2k]="$BRAX ppo.gamma=0.99" [jaka2k-g995]="$BRAX ppo.gamma=0.995"
   [jaka2k-lfd]="$BRAX ppo.gamma=0.99 lfd.ratio=0.2 lfd.advantage=td_positive lfd.stop_epoch=60
-    lfd.demos=/tmp/r/scripted.npz")
+    lfd.demos=$DEMOS")
 COMMON="env=jaka total_steps=10000000000 logging.progress=false logging.tensorboard=false
   num_eval_envs=16"
 mkdir -p /tmp/r
@@ -42,7 +43,7 @@ one() {
     local t=$T t0=$SECONDS
     if [[ $j == *-lfd ]]; then  # record the demonstrations first, on the same 2000-step episodes
       timeout 200 python3 -m experiments.make_demos env=jaka expert.algo=scripted \
-        env.episode_length=${EP[$j]} out=/tmp/r/scripted.npz > /tmp/r/$j.demos.log 2>&1
+        env.episode_length=${EP[$j]} out=$DEMOS > /tmp/r/$j.demos.log 2>&1
       t=$((T - SECONDS + t0))
     fi
     timeout $((t + 90)) python3 -m experiments.run $COMMON ${ARGS[$j]} \
