@@ -1,0 +1,940 @@
+"""The paper's evaluation from saved runs: ``python -m experiments.report RUN_DIR... --out DIR``.
+
+Reads run directories only (``metrics.csv`` or ``metrics.csv.gz`` beside ``config.yaml``; a folder
+argument is searched for them), groups runs by env and by method (PPO = ``lfd_ratio`` 0; DemoPPO
+by its ratio and LfD settings) and writes to ``--out``:
+
+- ``table1.md`` / ``table1.csv``: per env and DemoPPO method, the env steps DemoPPO's mean curve
+  needs to reach x % of PPO's maximum mean return, divided by PPO's (the paper's Table 1), with a
+  95 % bootstrap interval over seeds and the share of resamples that never reach the level;
+- ``final.md`` / ``final.csv``: final return (mean of the last 10 % of epochs) per method with its
+  interval, the area-under-curve ratio, and the IQM of normalised final returns pooled over envs;
+- ``diagnostics.md`` / ``diagnostics.csv``: why guidance helps or not (selected fraction, D_p loss
+  share, KL-stop rate, policy updates, while guidance is on and after);
+- ``curves.png`` (all envs) and ``curves_<env>.png``: mean and 95 % band over seeds per method.
+
+Intervals are ``scipy.stats.bootstrap`` percentile intervals; each method's seeds are resampled
+independently (per env, for the pooled IQM).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import gzip
+import io
+import json
+import math
+import sys
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+LEVELS = (85, 70, 50, 20)
+# The paper's Table 1: DemoPPO's / PPO's env steps to reach x % of PPO's maximum reward.
+PAPER_TABLE1 = {
+    "ant": {85: 1.05, 70: 1.04, 50: 0.96, 20: 0.91},
+    "hopper": {85: 0.93, 70: 0.63, 50: 0.52, 20: 0.64},
+    "humanoid": {85: 1.21, 70: 0.91, 50: 0.79, 20: 1.00},
+    "swimmer": {85: 0.60, 70: 0.71, 50: 0.77, 20: 1.00},
+}
+METRICS = {"train": "train/episode_return", "eval": "eval/episode_reward"}
+# Config keys that may differ between runs compared in one env: the seeds, the LfD settings (they
+# define the method), run bookkeeping. Everything else (env, ppo, precision) must match.
+FREE_KEYS = (
+    "seed",
+    "seeds",
+    "lfd_sweep",
+    "lfd.",
+    "logging.",
+    "resume",
+    "overwrite",
+    "time_limit_s",
+    "total_steps",
+    "num_devices",
+    "init_from",
+    "epochs_per_chunk",
+    "num_eval_envs",
+)
+EVAL_KEYS = ("epochs_per_chunk", "num_eval_envs")  # must match when --metric eval
+# LfD settings that name a DemoPPO method in labels when they differ between methods
+LFD_LABEL_SKIP = ("ratio",)
+DIAGNOSTICS = {
+    "lfd/selected_frac": "selected fraction",
+    "lfd/loss_share": "D_p loss share",
+    "lfd/dp_logprob": "D_p log-likelihood",
+    "train/kl_stopped": "KL-stop rate",
+    "train/policy_updates": "policy updates",
+}
+
+
+class ReportError(Exception):
+    """Bad input to the report: printed as one line, exit status 2."""
+
+
+# ----------------------------------------------------------------------------- loading
+
+
+@dataclass
+class Run:
+    """One trained run (one seed of one method) read from a run directory."""
+
+    source: str  # run directory
+    index: int  # its `run` column
+    seed: int
+    ratio: float
+    config: dict  # flattened config.yaml
+    epochs: np.ndarray  # [E]
+    steps: np.ndarray  # [E]
+    columns: dict[str, np.ndarray]  # metric -> [E] (NaN where absent)
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict) and v:
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def find_run_dirs(paths: list[str]) -> list[Path]:
+    """Run directories named by ``paths``: each itself, or the run dirs found below it."""
+    found = []
+    for p in map(Path, paths):
+        if not p.exists():
+            raise ReportError(f"{p}: no such file or directory")
+        if (p / "config.yaml").exists() or _csv_path(p) is not None:
+            found.append(p)
+            continue
+        below = sorted({c.parent for c in p.rglob("config.yaml")})
+        if not below:
+            raise ReportError(f"{p}: no run directory (config.yaml + metrics.csv) in it")
+        found.extend(below)
+    return found
+
+
+def _csv_path(d: Path) -> Path | None:
+    for name in ("metrics.csv", "metrics.csv.gz"):
+        if (d / name).exists():
+            return d / name
+    return None
+
+
+def _float(s: str) -> float:
+    return float(s) if s not in ("", None) else math.nan
+
+
+def load_runs(run_dir: Path) -> list[Run]:
+    """Every run of a run directory, its rows checked complete and consistent."""
+    cfg_path, csv_path = run_dir / "config.yaml", _csv_path(run_dir)
+    if not cfg_path.exists():
+        raise ReportError(f"{run_dir}: config.yaml is missing (not a run directory?)")
+    if csv_path is None:
+        raise ReportError(f"{run_dir}: metrics.csv is missing (the run logged no epoch yet?)")
+    try:
+        config = _flatten(yaml.safe_load(cfg_path.read_text()) or {})
+    except yaml.YAMLError as e:
+        raise ReportError(f"{cfg_path}: not valid YAML ({e})") from None
+    if "env.name" not in config:
+        raise ReportError(f"{cfg_path}: no env.name (not a run config)")
+    opener = gzip.open if csv_path.suffix == ".gz" else open
+    try:
+        with opener(csv_path, "rt", newline="") as f:
+            text = f.read()
+    except (OSError, EOFError) as e:
+        raise ReportError(f"{csv_path}: unreadable ({e})") from None
+    reader = csv.DictReader(io.StringIO(text))
+    header = reader.fieldnames or []
+    need = ["epoch", "env_steps", "run", "seed", "lfd_ratio"]
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise ReportError(
+            f"{csv_path}: no column(s) {missing} (not a metrics.csv of experiments.run)"
+        )
+    rows = []
+    for n, row in enumerate(reader, start=2):
+        if None in row or any(v is None for v in row.values()):
+            raise ReportError(
+                f"{csv_path}: line {n} has {len(header) + len(row.get(None, []))} fields "
+                f"instead of {len(header)} (half-written? the run may have been killed mid-write)"
+            )
+        try:
+            rows.append((int(row["epoch"]), int(float(row["env_steps"])), int(row["run"]), row))
+        except ValueError:
+            raise ReportError(
+                f"{csv_path}: line {n} has a non-numeric epoch/env_steps/run"
+            ) from None
+    if not rows:
+        raise ReportError(f"{csv_path}: no rows (the run logged no epoch yet?)")
+    by_run: dict[int, list] = {}
+    for epoch, steps, r, row in rows:
+        by_run.setdefault(r, []).append((epoch, steps, row))
+    epochs0 = sorted(e for e, _, _ in by_run[min(by_run)])
+    runs = []
+    for r, rr in sorted(by_run.items()):
+        rr.sort(key=lambda t: t[0])
+        epochs = np.array([t[0] for t in rr])
+        if len(set(epochs.tolist())) != len(epochs):
+            raise ReportError(f"{csv_path}: run {r} has duplicated epochs")
+        if epochs.tolist() != epochs0:
+            raise ReportError(
+                f"{csv_path}: run {r} has epochs {epochs[0]}..{epochs[-1]} ({len(epochs)} rows), "
+                f"run {min(by_run)} {epochs0[0]}..{epochs0[-1]} ({len(epochs0)}): half-written?"
+            )
+        cols = {c: np.array([_float(t[2][c]) for t in rr]) for c in header if c not in need}
+        runs.append(
+            Run(
+                source=str(run_dir),
+                index=r,
+                seed=int(rr[0][2]["seed"]),
+                ratio=float(rr[0][2]["lfd_ratio"]),
+                config=config,
+                epochs=epochs,
+                steps=np.array([t[1] for t in rr]),
+                columns=cols,
+            )
+        )
+    return runs
+
+
+# ----------------------------------------------------------------------------- grouping
+
+
+@dataclass
+class Method:
+    """One method's seeds in one env, on a common step grid."""
+
+    env: str
+    key: tuple
+    label: str = ""
+    runs: list[Run] = field(default_factory=list)
+
+    @property
+    def is_ppo(self) -> bool:
+        return self.key[0] == "PPO"
+
+    @property
+    def ratio(self) -> float:
+        return 0.0 if self.is_ppo else self.key[1]
+
+    @property
+    def stop_epoch(self) -> int | None:
+        return None if self.is_ppo else self.runs[0].config.get("lfd.stop_epoch")
+
+
+def _method_key(run: Run) -> tuple:
+    if run.ratio == 0:
+        return ("PPO",)
+    lfd = {k[4:]: v for k, v in run.config.items() if k.startswith("lfd.") and k != "lfd.ratio"}
+    if lfd.get("demos"):
+        lfd["demos"] = Path(str(lfd["demos"])).name
+    return ("DemoPPO", run.ratio, tuple(sorted((k, json.dumps(v)) for k, v in lfd.items())))
+
+
+def _label(methods: list[Method]) -> None:
+    """PPO, or DemoPPO with its ratio and the LfD settings that differ between DemoPPO methods."""
+    demo = [m for m in methods if not m.is_ppo]
+    settings = [dict(m.key[2]) for m in demo]
+    differ = sorted({k for s in settings for k in s if len({t.get(k) for t in settings}) > 1})
+    for m in methods:
+        if m.is_ppo:
+            m.label = "PPO"
+            continue
+        s = dict(m.key[2])
+        extra = "".join(f", {k}={json.loads(s[k])}" for k in differ if k not in LFD_LABEL_SKIP)
+        m.label = f"DemoPPO (ratio {m.ratio:g}{extra})"
+
+
+def group(runs: list[Run], metric: str, max_steps: int | None) -> dict[str, list[Method]]:
+    """Runs grouped into env -> methods, every check the comparison needs done."""
+    by_env: dict[str, list[Run]] = {}
+    for run in runs:
+        by_env.setdefault(run.config["env.name"], []).append(run)
+    out = {}
+    for env, env_runs in sorted(by_env.items()):
+        _check_same_setup(env, env_runs, metric)
+        env_runs = [_truncate(r, max_steps) for r in env_runs]
+        grids = {(r.source, tuple(r.steps.tolist())) for r in env_runs}
+        lengths = {g: (len(g), g[-1] if g else 0) for _, g in grids}
+        if len(set(lengths.values())) > 1:
+            desc = "; ".join(f"{src}: {len(g)} epochs, {g[-1]:,} steps" for src, g in sorted(grids))
+            common = min(g[-1] for _, g in grids)
+            raise ReportError(
+                f"{env}: runs have different step counts ({desc}); pass --max-steps {common} "
+                "to compare the common part"
+            )
+        if len({g for _, g in grids}) > 1:
+            raise ReportError(f"{env}: runs log different env-step grids (steps per epoch differ)")
+        methods: dict[tuple, Method] = {}
+        for r in env_runs:
+            methods.setdefault(_method_key(r), Method(env, _method_key(r))).runs.append(r)
+        for m in methods.values():
+            seeds = [r.seed for r in m.runs]
+            dup = sorted({s for s in seeds if seeds.count(s) > 1})
+            if dup:
+                srcs = sorted({r.source for r in m.runs if r.seed in dup})
+                raise ReportError(f"{env}: seed(s) {dup} of one method appear twice (in {srcs})")
+            if len(m.runs) < 2:
+                raise ReportError(
+                    f"{env}: method {m.key[0]} (ratio {m.runs[0].ratio:g}, {m.runs[0].source}) "
+                    "has 1 seed; at least 2 are needed for an interval"
+                )
+            m.runs.sort(key=lambda r: r.seed)
+        ms = sorted(methods.values(), key=lambda m: (not m.is_ppo, m.key))
+        if not ms[0].is_ppo:
+            raise ReportError(f"{env}: no PPO runs (lfd_ratio 0) to compare with")
+        if len(ms) < 2:
+            raise ReportError(f"{env}: only PPO runs; no DemoPPO (lfd_ratio > 0) to compare")
+        _label(ms)
+        out[env] = ms
+    return out
+
+
+def _check_same_setup(env: str, runs: list[Run], metric: str) -> None:
+    free = FREE_KEYS if metric == "train" else tuple(k for k in FREE_KEYS if k not in EVAL_KEYS)
+    ref = runs[0]
+    for r in runs[1:]:
+        keys = sorted(set(ref.config) | set(r.config))
+        bad = [
+            f"{k}: {ref.config.get(k)!r} vs {r.config.get(k)!r}"
+            for k in keys
+            if not k.startswith(free) and ref.config.get(k) != r.config.get(k)
+        ]
+        if bad:
+            kind = "eval settings" if all(b.split(":")[0] in EVAL_KEYS for b in bad) else "setups"
+            raise ReportError(
+                f"{env}: {ref.source} and {r.source} have different {kind} and cannot share one "
+                f"table ({'; '.join(bad)})"
+            )
+
+
+def _truncate(run: Run, max_steps: int | None) -> Run:
+    if max_steps is None:
+        return run
+    keep = run.steps <= max_steps
+    if not keep.any():
+        raise ReportError(f"--max-steps {max_steps}: {run.source} has no epoch at or below it")
+    return Run(
+        run.source,
+        run.index,
+        run.seed,
+        run.ratio,
+        run.config,
+        run.epochs[keep],
+        run.steps[keep],
+        {k: v[keep] for k, v in run.columns.items()},
+    )
+
+
+# ----------------------------------------------------------------------------- curves
+
+
+def _ffill(x: np.ndarray) -> np.ndarray:
+    """Carries the last finite value forward along the last axis (leading NaNs stay)."""
+    idx = np.where(np.isfinite(x), np.arange(x.shape[-1]), 0)
+    np.maximum.accumulate(idx, axis=-1, out=idx)
+    out = np.take_along_axis(x, idx, axis=-1)
+    return np.where(np.isfinite(x) | (np.cumsum(np.isfinite(x), axis=-1) > 0), out, np.nan)
+
+
+def smooth(x: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over ``window`` points of each row (NaN-aware; fewer at the start)."""
+    if window <= 1:
+        return x
+    ok = np.isfinite(x)
+    c = np.cumsum(np.where(ok, x, 0.0), axis=-1)
+    n = np.cumsum(ok, axis=-1)
+    c = np.concatenate([np.zeros_like(c[..., :1]), c], axis=-1)
+    n = np.concatenate([np.zeros_like(n[..., :1]), n], axis=-1)
+    lo = np.maximum(np.arange(x.shape[-1]) + 1 - window, 0)
+    hi = np.arange(x.shape[-1]) + 1
+    cnt = n[..., hi] - n[..., lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(cnt > 0, (c[..., hi] - c[..., lo]) / cnt, np.nan)
+
+
+@dataclass
+class Curves:
+    """Every method's smoothed per-seed curves of one env on one step grid."""
+
+    env: str
+    steps: np.ndarray  # [E']
+    methods: list[Method]
+    values: list[np.ndarray]  # per method [S, E']
+    first_epoch: int  # grid points before this one had no finished episode in some run
+
+
+def build_curves(env: str, methods: list[Method], metric: str, window: int) -> Curves:
+    col = METRICS[metric]
+    steps = methods[0].runs[0].steps
+    raw = []
+    for m in methods:
+        if any(col not in r.columns for r in m.runs):
+            raise ReportError(f"{env}: {m.runs[0].source} has no column {col!r}")
+        raw.append(np.stack([r.columns[col] for r in m.runs]))
+    keep = np.isfinite(np.concatenate(raw)).any(axis=0)  # eval: only the chunk-end rows
+    if not keep.any():
+        raise ReportError(f"{env}: no finite {col!r} in any run")
+    steps = steps[keep]
+    vals = [_ffill(smooth(v[:, keep], window)) for v in raw]
+    start = int(np.argmax(np.all(np.isfinite(np.concatenate(vals)), axis=0)))
+    if not np.isfinite(np.concatenate(vals)[:, -1]).all():
+        raise ReportError(f"{env}: some run has no finite {col!r} at all")
+    return Curves(env, steps[start:], methods, [v[:, start:] for v in vals], start)
+
+
+def first_reach(mean: np.ndarray, steps: np.ndarray, level: float) -> float:
+    """The first env step where ``mean`` >= ``level``; inf if never."""
+    hit = np.nonzero(mean >= level)[0]
+    return float(steps[hit[0]]) if hit.size else math.inf
+
+
+def level_steps(ppo: np.ndarray, demo: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """[levels, 3]: PPO's steps, DemoPPO's steps, their ratio, for each x % of PPO's maximum."""
+    pm, dm = ppo.mean(0), demo.mean(0)
+    top = pm.max()
+    out = np.full((len(LEVELS), 3), math.nan)
+    if not top > 0:  # x % of a non-positive maximum is not a goal
+        return out
+    for i, x in enumerate(LEVELS):
+        level = x * top / 100
+        sp, sd = first_reach(pm, steps, level), first_reach(dm, steps, level)
+        out[i] = sp, sd, sd / sp
+    return out
+
+
+def _bootstrap(data: tuple, statistic, n: int, seed: int):
+    from scipy import stats
+
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        return stats.bootstrap(
+            data,
+            statistic,
+            n_resamples=n,
+            method="percentile",
+            vectorized=False,
+            paired=False,
+            rng=np.random.default_rng(seed),
+        )
+
+
+def _idx(a: np.ndarray) -> np.ndarray:
+    return np.arange(len(a))
+
+
+# ----------------------------------------------------------------------------- statistics
+
+
+@dataclass
+class Comparison:
+    env: str
+    ppo: Method
+    demo: Method
+    ppo_max: float
+    steps: np.ndarray  # [levels, 3] point estimates (ppo steps, demo steps, ratio)
+    ci: np.ndarray  # [levels, 2]
+    never: np.ndarray  # [levels] share of resamples in which DemoPPO never reaches
+    auc_ratio: float
+    auc_ci: tuple[float, float]
+
+
+def compare(c: Curves, n_resamples: int, seed: int) -> list[Comparison]:
+    ppo_v = c.values[0]
+    out = []
+    for m, demo_v in zip(c.methods[1:], c.values[1:]):
+        est = level_steps(ppo_v, demo_v, c.steps)
+
+        def stat(i, j, demo_v=demo_v):
+            return level_steps(ppo_v[i], demo_v[j], c.steps)[:, 2]
+
+        res = _bootstrap((_idx(ppo_v), _idx(demo_v)), stat, n_resamples, seed)
+        dist = res.bootstrap_distribution  # [levels, n]
+        never = np.isinf(dist).mean(axis=1)
+        ci = np.stack([res.confidence_interval.low, res.confidence_interval.high], axis=1)
+        ci[np.isnan(est[:, 2])] = math.nan
+
+        def auc(i, j, demo_v=demo_v):
+            return np.trapezoid(demo_v[j].mean(0), c.steps) / np.trapezoid(
+                ppo_v[i].mean(0), c.steps
+            )
+
+        a = _bootstrap((_idx(ppo_v), _idx(demo_v)), auc, n_resamples, seed)
+        out.append(
+            Comparison(
+                c.env,
+                c.methods[0],
+                m,
+                float(ppo_v.mean(0).max()),
+                est,
+                ci,
+                never,
+                float(auc(_idx(ppo_v), _idx(demo_v))),
+                (float(a.confidence_interval.low), float(a.confidence_interval.high)),
+            )
+        )
+    return out
+
+
+def final_returns(m: Method, metric: str) -> np.ndarray:
+    """[S] each seed's mean return over the last 10 % of its epochs (at least one)."""
+    col = METRICS[metric]
+    vals = []
+    for r in m.runs:
+        v = r.columns[col][np.isfinite(r.columns[col])]
+        vals.append(v[-max(1, math.ceil(0.1 * len(v))) :].mean() if v.size else math.nan)
+    return np.array(vals)
+
+
+def mean_ci(x: np.ndarray, n: int, seed: int) -> tuple[float, float, float]:
+    res = _bootstrap((x,), np.mean, n, seed)
+    return float(x.mean()), float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def iqm_ci(scores: list[np.ndarray], n: int, seed: int) -> tuple[float, float, float]:
+    """IQM (25 % trimmed mean) of scores pooled over envs; each env's seeds resampled apart."""
+    from scipy import stats
+
+    def iqm(*xs):
+        return stats.trim_mean(np.concatenate(xs), 0.25)
+
+    res = _bootstrap(tuple(scores), iqm, n, seed)
+    return (
+        float(iqm(*scores)),
+        float(res.confidence_interval.low),
+        float(res.confidence_interval.high),
+    )
+
+
+# ----------------------------------------------------------------------------- writing
+
+
+def _g(x: float, nd: int = 2) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "n/a"
+    if math.isinf(x):
+        return "∞" if x > 0 else "-∞"
+    return f"{x:.{nd}f}"
+
+
+def _steps(x: float) -> str:
+    return "never" if math.isinf(x) else ("n/a" if math.isnan(x) else f"{x:,.0f}")
+
+
+def _csv(path: Path, header: list[str], rows: list[list]) -> None:
+    def cell(v):
+        return f"{v:.6g}" if isinstance(v, float) else v
+
+    with path.open("w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(header)
+        w.writerows([[cell(v) for v in row] for row in rows])
+
+
+def _method_desc(m: Method) -> str:
+    seeds = [r.seed for r in m.runs]
+    return f"{m.label}: {len(seeds)} seeds ({', '.join(map(str, seeds))})"
+
+
+def write_table1(out: Path, comps: list[Comparison], curves: dict, opts) -> str:
+    metric_desc = {
+        "train": "training episode return (mean of the episodes that finished in each epoch, "
+        "the paper's 'cumulative episode rewards')",
+        "eval": "deterministic evaluation return (logged after every chunk)",
+    }[opts.metric]
+    unit = "epochs" if opts.metric == "train" else "evaluations"
+    lines = [
+        "# Table 1: env steps DemoPPO needs / PPO needs to reach x % of PPO's maximum mean return",
+        "",
+        f"- Curve: {metric_desc}, mean over seeds; each run smoothed by a trailing mean over "
+        f"{opts.smooth} {unit}, the same for every method.",
+        "- Level: x % of the maximum of PPO's mean curve; steps: the first logged step where a "
+        "method's mean curve reaches it; ratio < 1: DemoPPO is faster.",
+        f"- Interval: 95 % percentile bootstrap over seeds (scipy.stats.bootstrap, "
+        f"{opts.resamples} resamples, each method's seeds resampled independently, seed "
+        f"{opts.seed}); 'never' = share of resamples in which DemoPPO's mean curve never reaches "
+        "the level (their ratio counts as ∞).",
+        "",
+    ]
+    head = ["x % of PPO max"]
+    for c in comps:
+        head += [f"{c.env}: {c.demo.label}", "paper"]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    rows_csv = []
+    for i, x in enumerate(LEVELS):
+        cells = [f"**{x} %**"]
+        for c in comps:
+            r, (lo, hi), nv = c.steps[i, 2], c.ci[i], c.never[i]
+            cell = f"**{_g(r)}** [{_g(lo)}, {_g(hi)}]" if not math.isinf(r) else "never"
+            if nv > 0 and not math.isnan(r):
+                cell += f" (never in {nv:.0%})"
+            paper = PAPER_TABLE1.get(c.env, {}).get(x)
+            cells += [cell, _g(paper) if paper is not None else "–"]
+            rows_csv.append(
+                [
+                    c.env,
+                    c.demo.label,
+                    x,
+                    c.ppo_max,
+                    c.steps[i, 0],
+                    c.steps[i, 1],
+                    r,
+                    lo,
+                    hi,
+                    nv,
+                    "" if paper is None else paper,
+                ]
+            )
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Steps behind the ratios:", ""]
+    lines += [
+        "| env | method | PPO max | " + " | ".join(f"{x} %: PPO / DemoPPO" for x in LEVELS) + " |",
+        "|" + "---|" * (3 + len(LEVELS)),
+    ]
+    for c in comps:
+        cells = [c.env, c.demo.label, f"{c.ppo_max:.1f}"]
+        cells += [f"{_steps(c.steps[i, 0])} / {_steps(c.steps[i, 1])}" for i in range(len(LEVELS))]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Runs:", ""]
+    for env, cv in curves.items():
+        first = (
+            f"; the first {cv.first_epoch} logged points are left out (no finished episode "
+            "in some run)"
+            if cv.first_epoch
+            else ""
+        )
+        lines.append(
+            f"- {env} ({len(cv.steps)} points up to {cv.steps[-1]:,} steps{first}): "
+            + "; ".join(_method_desc(m) for m in cv.methods)
+            + ". From: "
+            + ", ".join(sorted({r.source for m in cv.methods for r in m.runs}))
+        )
+    text = "\n".join(lines) + "\n"
+    (out / "table1.md").write_text(text)
+    _csv(
+        out / "table1.csv",
+        [
+            "env",
+            "method",
+            "level_pct",
+            "ppo_max",
+            "ppo_steps",
+            "demoppo_steps",
+            "ratio",
+            "ci_low",
+            "ci_high",
+            "never_frac",
+            "paper_ratio",
+        ],
+        rows_csv,
+    )
+    return text
+
+
+def write_final(out: Path, groups: dict, comps: list[Comparison], opts) -> str:
+    lines = [
+        "# Final return and area under the curve",
+        "",
+        f"Final return: each seed's mean {opts.metric} return over the last 10 % of its logged "
+        "epochs, then the mean over seeds with a 95 % bootstrap interval. AUC ratio: the area "
+        "under DemoPPO's mean (smoothed) curve over PPO's, on the common step grid "
+        "(> 1: DemoPPO collects more return over the run).",
+        "",
+        "| env | method | seeds | final return [95 % CI] | AUC ratio vs PPO [95 % CI] |",
+        "|---|---|---|---|---|",
+    ]
+    rows_csv = []
+    auc = {(c.env, c.demo.label): c for c in comps}
+    for env, methods in groups.items():
+        for m in methods:
+            f = final_returns(m, opts.metric)
+            mu, lo, hi = mean_ci(f, opts.resamples, opts.seed)
+            c = auc.get((env, m.label))
+            a = f"{_g(c.auc_ratio)} [{_g(c.auc_ci[0])}, {_g(c.auc_ci[1])}]" if c else "–"
+            lines.append(f"| {env} | {m.label} | {len(f)} | {mu:.1f} [{lo:.1f}, {hi:.1f}] | {a} |")
+            rows_csv.append(
+                [
+                    env,
+                    m.label,
+                    len(f),
+                    mu,
+                    lo,
+                    hi,
+                    c.auc_ratio if c else "",
+                    c.auc_ci[0] if c else "",
+                    c.auc_ci[1] if c else "",
+                ]
+            )
+    if len(groups) > 1:
+        lines += [
+            "",
+            "IQM over envs of the final return normalised by PPO's maximum mean return "
+            "in that env (the Table-1 reference), each env's seeds resampled apart "
+            "(stratified bootstrap):",
+            "",
+            "| method | envs | IQM [95 % CI] |",
+            "|---|---|---|",
+        ]
+        labels = [m.label for m in next(iter(groups.values()))]
+        for label in labels:
+            envs = [e for e, ms in groups.items() if any(m.label == label for m in ms)]
+            if len(envs) < 2:
+                continue
+            scores = []
+            for e in envs:
+                ppo = groups[e][0]
+                top = np.stack([_final_curve(ppo, opts) for _ in [0]])[0]
+                m = next(m for m in groups[e] if m.label == label)
+                scores.append(final_returns(m, opts.metric) / top)
+            mu, lo, hi = iqm_ci(scores, opts.resamples, opts.seed)
+            lines.append(f"| {label} | {', '.join(envs)} | {mu:.3f} [{lo:.3f}, {hi:.3f}] |")
+            rows_csv.append(["+".join(envs), label, sum(map(len, scores)), mu, lo, hi, "", "", ""])
+    text = "\n".join(lines) + "\n"
+    (out / "final.md").write_text(text)
+    _csv(
+        out / "final.csv",
+        [
+            "env",
+            "method",
+            "seeds",
+            "final_return",
+            "ci_low",
+            "ci_high",
+            "auc_ratio",
+            "auc_ci_low",
+            "auc_ci_high",
+        ],
+        rows_csv,
+    )
+    return text
+
+
+def _final_curve(ppo: Method, opts) -> float:
+    """PPO's maximum mean (smoothed) return: the normaliser of pooled scores."""
+    c = build_curves(ppo.env, [ppo], opts.metric, opts.smooth)
+    return float(c.values[0].mean(0).max())
+
+
+def write_diagnostics(out: Path, groups: dict, opts) -> str:
+    lines = [
+        "# What the guidance did",
+        "",
+        "Per method, the mean over seeds and epochs while guidance is on (the first "
+        "lfd.stop_epoch epochs) and after it (n/a: no guidance). Selected fraction: D_p "
+        "frames / sampled demo frames; D_p loss share: "
+        "|D_p term| / (|PPO surrogate| + |D_p term|); KL-stop rate: share of epochs whose policy "
+        "updates stopped early at 1.5 × target KL; policy updates: policy SGD steps per epoch.",
+        "",
+        "| env | method | phase | epochs | " + " | ".join(DIAGNOSTICS.values()) + " |",
+        "|" + "---|" * (4 + len(DIAGNOSTICS)),
+    ]
+    rows_csv = []
+    for env, methods in groups.items():
+        for m in methods:
+            epochs = m.runs[0].epochs
+            stop = m.stop_epoch
+            phases = [("whole run", epochs > 0)]
+            if stop is not None and 0 < stop <= epochs[-1]:
+                phases = [("guided", epochs <= stop), ("after", epochs > stop)]
+            for name, sel in phases:
+                vals = []
+                for col in DIAGNOSTICS:
+                    lfd_col = col.startswith("lfd/")
+                    if (
+                        all(col in r.columns for r in m.runs)
+                        and sel.any()
+                        and not (lfd_col and (m.is_ppo or name == "after"))
+                    ):
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore")
+                            v = float(np.nanmean([r.columns[col][sel] for r in m.runs]))
+                    else:
+                        v = math.nan
+                    vals.append(v)
+                lines.append(
+                    f"| {env} | {m.label} | {name} | {int(sel.sum())} | "
+                    + " | ".join(_g(v) for v in vals)
+                    + " |"
+                )
+                rows_csv.append([env, m.label, name, int(sel.sum()), *vals])
+    text = "\n".join(lines) + "\n"
+    (out / "diagnostics.md").write_text(text)
+    _csv(
+        out / "diagnostics.csv",
+        ["env", "method", "phase", "epochs", *[k.replace("/", "_") for k in DIAGNOSTICS]],
+        rows_csv,
+    )
+    return text
+
+
+def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy import stats
+
+    def band(v):
+        if len(v) < 2:
+            return v[0], v[0]
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            r = stats.bootstrap(
+                (v,),
+                np.mean,
+                axis=0,
+                vectorized=True,
+                method="percentile",
+                n_resamples=1000,
+                rng=np.random.default_rng(opts.seed),
+            )
+        return r.confidence_interval.low, r.confidence_interval.high
+
+    def draw(ax, cv):
+        for i, (m, v) in enumerate(zip(cv.methods, cv.values)):
+            lo, hi = band(v)
+            ax.plot(cv.steps, v.mean(0), color=f"C{i}", lw=1.4, label=f"{m.label} ({len(v)} seeds)")
+            ax.fill_between(cv.steps, lo, hi, color=f"C{i}", alpha=0.2, lw=0)
+            stop = m.stop_epoch
+            if stop is not None:
+                spe = m.runs[0].steps[0] / m.runs[0].epochs[0]
+                if stop * spe <= cv.steps[-1]:
+                    ax.axvline(stop * spe, color=f"C{i}", ls=":", lw=1)
+        ax.set_title(cv.env)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(f"{opts.metric} episode return")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+
+    paths = []
+    meta = {"Software": None}
+    for env, cv in curves.items():
+        fig, ax = plt.subplots(figsize=(6, 4))
+        draw(ax, cv)
+        fig.tight_layout()
+        p = out / f"curves_{env}.png"
+        fig.savefig(p, dpi=110, metadata=meta)
+        plt.close(fig)
+        paths.append(p)
+    n = len(curves)
+    cols = min(n, 2)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6 * cols, 4 * rows), squeeze=False)
+    for ax, cv in zip(axes.flat, curves.values()):
+        draw(ax, cv)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    fig.suptitle(
+        f"mean and 95 % bootstrap band over seeds; dotted: guidance off (smoothing {opts.smooth})",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    p = out / "curves.png"
+    fig.savefig(p, dpi=110, metadata=meta)
+    plt.close(fig)
+    return [p, *paths]
+
+
+# ----------------------------------------------------------------------------- entry point
+
+
+def report(
+    paths: list[str],
+    out: str | Path,
+    metric: str = "train",
+    smooth_window: int | None = None,
+    max_steps: int | None = None,
+    resamples: int = 5000,
+    seed: int = 0,
+    envs: list[str] | None = None,
+    plots: bool = True,
+) -> dict:
+    """Writes every table and figure to ``out``; returns {name: text or path}."""
+    if metric not in METRICS:
+        raise ReportError(f"--metric {metric!r}: allowed: {', '.join(METRICS)}")
+    window = (5 if metric == "train" else 1) if smooth_window is None else smooth_window
+    if not isinstance(window, int) or window < 1:
+        raise ReportError(f"--smooth {window!r}: must be an integer >= 1 (1 = no smoothing)")
+    if max_steps is not None and max_steps < 1:
+        raise ReportError(f"--max-steps {max_steps}: must be >= 1")
+    if resamples < 100:
+        raise ReportError(f"--resamples {resamples}: must be >= 100")
+    opts = argparse.Namespace(metric=metric, smooth=window, resamples=resamples, seed=seed)
+    runs = [r for d in find_run_dirs(paths) for r in load_runs(d)]
+    if envs:
+        other = sorted(
+            {(r.config["env.name"], r.source) for r in runs if r.config["env.name"] not in envs}
+        )
+        if other:
+            raise ReportError(
+                f"--env {','.join(envs)}: {other[0][1]} holds env {other[0][0]!r}; one table "
+                "takes only the envs asked for"
+            )
+    groups = group(runs, metric, max_steps)
+    curves = {env: build_curves(env, ms, metric, window) for env, ms in groups.items()}
+    comps = [c for cv in curves.values() for c in compare(cv, resamples, seed)]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    res = {
+        "table1": write_table1(out, comps, curves, opts),
+        "final": write_final(out, groups, comps, opts),
+        "diagnostics": write_diagnostics(out, groups, opts),
+    }
+    if plots:
+        res["figures"] = plot(out, curves, comps, opts)
+    return res
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.report",
+        description=__doc__.split("\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("paths", nargs="+", help="run directories, or folders holding them")
+    p.add_argument("--out", required=True, help="folder for the tables and figures")
+    p.add_argument("--metric", default="train", help="train (default) | eval")
+    p.add_argument(
+        "--smooth",
+        type=int,
+        default=None,
+        help="trailing-mean window in logged points (default 5 for train, 1 for eval)",
+    )
+    p.add_argument("--max-steps", type=int, default=None, help="use only epochs up to this step")
+    p.add_argument("--resamples", type=int, default=5000, help="bootstrap resamples")
+    p.add_argument("--seed", type=int, default=0, help="bootstrap random seed")
+    p.add_argument(
+        "--env",
+        action="append",
+        default=None,
+        help="only these envs (repeatable); a run of another env is an error",
+    )
+    p.add_argument("--no-plots", action="store_true")
+    a = p.parse_args(argv)
+    try:
+        res = report(
+            a.paths,
+            a.out,
+            a.metric,
+            a.smooth,
+            a.max_steps,
+            a.resamples,
+            a.seed,
+            a.env,
+            not a.no_plots,
+        )
+    except ReportError as e:
+        print(f"error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
+    print(res["table1"])
+    print(res["final"])
+    print(f"written to {Path(a.out).absolute()}")
+
+
+if __name__ == "__main__":
+    main()
