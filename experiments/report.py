@@ -159,8 +159,10 @@ def load_runs(run_dir: Path) -> list[Run]:
     rows = []
     for n, row in enumerate(reader, start=2):
         if None in row or any(v is None for v in row.values()):
+            nf = sum(v is not None for k, v in row.items() if k is not None)
+            nf += len(row.get(None, []))
             raise ReportError(
-                f"{csv_path}: line {n} has {len(header) + len(row.get(None, []))} fields "
+                f"{csv_path}: line {n} has {nf} fields "
                 f"instead of {len(header)} (half-written? the run may have been killed mid-write)"
             )
         try:
@@ -570,9 +572,12 @@ def write_table1(out: Path, comps: list[Comparison], curves: dict, opts) -> str:
         cells = [f"**{x} %**"]
         for c in comps:
             r, (lo, hi), nv = c.steps[i, 2], c.ci[i], c.never[i]
-            cell = f"**{_g(r)}** [{_g(lo)}, {_g(hi)}]" if not math.isinf(r) else "never"
-            if nv > 0 and not math.isnan(r):
-                cell += f" (never in {nv:.0%})"
+            if math.isinf(r):
+                cell = f"never ({100 * nv:.0f} % of resamples)"
+            else:
+                cell = f"**{_g(r)}** [{_g(lo)}, {_g(hi)}]"
+                if nv > 0 and not math.isnan(r):
+                    cell += f" (never in {'< 1' if nv < 0.01 else f'{100 * nv:.0f}'} %)"
             paper = PAPER_TABLE1.get(c.env, {}).get(x)
             cells += [cell, _g(paper) if paper is not None else "–"]
             rows_csv.append(

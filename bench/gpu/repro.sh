@@ -6,6 +6,7 @@
 # the logs. Checkpoints stay behind: 12-25 k envs' simulator state is far above what $OUT returns,
 # so each job is sized to finish inside one call.
 #   usage: T=440 JOBS="ant-massive humanoid-massive" bash bench/gpu/repro.sh
+#   jobs: ant-massive, humanoid-massive, humanoid-massive-tdpos, ant-massive-fig6
 #   PRELUDE=/dev/null T=60 EPISODES=2 EXTRA="ppo.num_envs=8 ppo.unroll_length=8" bash bench/gpu/repro.sh
 #   (a CPU dry run with the venv)
 source ${PRELUDE:-bench/gpu/prelude.sh}
@@ -25,6 +26,8 @@ declare -A ARGS=(
 # the signed-TD D_p term runs away on humanoid without a KL stop (non-finite at epoch 2, RESULTS.md):
 # the same with only positive advantages
 ARGS[humanoid-massive-tdpos]="${ARGS[humanoid-massive]} lfd.advantage=td_positive"
+# Fig. 6 at Brax scale: ratios 0.2 and 0.4, guidance for the whole run (PPO: ant-massive's)
+ARGS[ant-massive-fig6]="${ARGS[ant-massive]} lfd_sweep=[0.2,0.4] lfd.stop_epoch=1000000"
 one() {
   local j=$1 e=${1%%-*} d=/tmp/r/$1 t0=$SECONDS
   timeout 200 python3 -m experiments.make_demos env=$e expert.checkpoint=demos/$e/expert_ppo/policy \

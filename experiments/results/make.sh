@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Regenerates every table and figure in experiments/results/ from the committed per-epoch CSVs
+# (RESULTS.md gives the training commands that produced them). From the repository root:
+#   bash experiments/results/make.sh
+#   bash experiments/results/make.sh pack RUN_DIR DEST   # copy a run's config + gzipped CSV here
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+R=experiments/results
+if [ "${1:-}" = pack ]; then  # config.yaml, train_config.json, summary.json, metrics.csv.gz
+  mkdir -p "$3"
+  cp "$2"/config.yaml "$2"/train_config.json "$2"/summary.json "$3"/
+  [ -f "$2"/metrics.csv ] && gzip -9nc "$2"/metrics.csv > "$3"/metrics.csv.gz
+  exit 0
+fi
+report() { python -m experiments.report "$@" > /dev/null; echo "wrote ${*: -1}"; }
+# Table 1 / Fig. 3, paper preset (hopper, swimmer; CPU)
+report $R/table1/runs --out $R/table1
+# Brax-scale row (ant, humanoid; massive preset, H100)
+report $R/brax/runs --out $R/brax
+# Fig. 6: hopper, ratio 0.2 and 0.4 with guidance for the whole run, beside Table 1's PPO
+report $R/fig6/runs $R/table1/runs/hopper-paper --env hopper --out $R/fig6

@@ -1,0 +1,225 @@
+"""experiments.report on synthetic run directories with known answers (no training, no JAX)."""
+
+from __future__ import annotations
+
+import csv
+import gzip
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from experiments import report as rp
+
+EPOCHS = 200
+SPE = 1000  # env steps per epoch
+OFFSETS = (-0.25, 0.0, 0.25)  # per-seed offsets: exact in binary, mean 0, so mean curves are exact
+
+
+def ppo_curve(epoch: np.ndarray) -> np.ndarray:
+    return epoch / 2.0  # max 100 at epoch 200; x % of it at epoch 2x
+
+
+def fast_curve(epoch: np.ndarray, cap: float = 100.0) -> np.ndarray:
+    return np.minimum(epoch * 1.0, cap)  # reaches x at epoch x: half of PPO's steps
+
+
+def write_run(
+    d: Path,
+    curves: dict[float, object],
+    seeds=(0, 1, 2),
+    epochs: int = EPOCHS,
+    env: dict | None = None,
+    extra: dict | None = None,
+    gz: bool = False,
+) -> Path:
+    """A run directory as experiments.run writes it: config.yaml + metrics.csv (runs x epochs)."""
+    d.mkdir(parents=True)
+    cfg = {
+        "env": env or {"name": "hopper", "episode_length": None},
+        "ppo": {"preset": "paper", "num_envs": 4},
+        "lfd": {"ratio": 0.0, "stop_epoch": 100, "threshold": 0.9, "demos": None},
+        "seed": seeds[0],
+        "seeds": len(seeds),
+        "lfd_sweep": sorted(curves),
+        "epochs_per_chunk": 10,
+        "num_eval_envs": 4,
+        "total_steps": epochs * SPE,
+    }
+    for k, v in (extra or {}).items():
+        node = cfg
+        *head, last = k.split(".")
+        for h in head:
+            node = node[h]
+        node[last] = v
+    (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    cols = ["epoch", "env_steps", "run", "seed", "lfd_ratio", "eval/episode_reward",
+            "lfd/selected_frac", "train/episode_return", "train/kl_stopped"]  # fmt: skip
+    rows, e = [], np.arange(1, epochs + 1)
+    for i, s in enumerate(seeds):
+        for j, (ratio, fn) in enumerate(sorted(curves.items())):
+            y = fn(e) + OFFSETS[i % len(OFFSETS)]
+            for k in range(epochs):
+                ev = y[k] if (k + 1) % 10 == 0 else ""
+                rows.append([k + 1, (k + 1) * SPE, i * len(curves) + j, s, ratio, ev,
+                             0.5 if ratio else 0.0, y[k], 0.0])  # fmt: skip
+    rows.sort(key=lambda r: (r[0], r[2]))
+    path = d / ("metrics.csv.gz" if gz else "metrics.csv")
+    with gzip.open(path, "wt", newline="") if gz else path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        w.writerows(rows)
+    return d
+
+
+def table(out: Path) -> list[dict]:
+    with (out / "table1.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_half_the_steps_gives_one_half(tmp_path):
+    d = write_run(tmp_path / "run", {0.0: ppo_curve, 0.2: fast_curve})
+    res = rp.report([str(d)], tmp_path / "out", smooth_window=1, resamples=200, plots=False)
+    rows = table(tmp_path / "out")
+    assert [int(r["level_pct"]) for r in rows] == [85, 70, 50, 20]
+    for r in rows:
+        x = int(r["level_pct"])
+        # PPO's mean reaches x at epoch 2x, DemoPPO's at epoch x: 0.5 exactly
+        assert float(r["ppo_steps"]) == 2 * x * SPE and float(r["demoppo_steps"]) == x * SPE
+        assert float(r["ratio"]) == 0.5
+        assert float(r["ci_low"]) <= 0.5 <= float(r["ci_high"]) and float(r["never_frac"]) == 0
+        assert float(r["paper_ratio"]) == rp.PAPER_TABLE1["hopper"][x]
+    assert "**0.50**" in res["table1"] and "| 0.52 |" in res["table1"]  # ours beside the paper's
+    assert float(rows[0]["ppo_max"]) == 100.0
+
+
+def test_never_reached_and_smoothing_same_for_both(tmp_path):
+    d = write_run(tmp_path / "run", {0.0: ppo_curve, 0.2: lambda e: fast_curve(e, cap=60.0)})
+    res = rp.report([str(d)], tmp_path / "out", smooth_window=5, resamples=200, plots=False)
+    rows = {int(r["level_pct"]): r for r in table(tmp_path / "out")}
+    assert math.isinf(float(rows[85]["ratio"])) and math.isinf(float(rows[70]["ratio"]))
+    assert float(rows[85]["never_frac"]) == 1.0
+    assert "| **85 %** | never (100 % of resamples) |" in res["table1"]
+    # a trailing mean over 5 epochs lags both linear curves by 2 epochs: PPO's smoothed curve is
+    # (e - 2) / 2, max 99 at epoch 200, so 50 % is 49.5: PPO at epoch 101, DemoPPO (e - 2) at 52
+    assert float(rows[50]["ppo_max"]) == 99.0
+    assert float(rows[50]["ratio"]) == pytest.approx(52 / 101, abs=1e-6)
+    assert "trailing mean over 5 epochs" in res["table1"]
+
+
+def test_eval_metric_final_auc_iqm_and_gz(tmp_path):
+    a = write_run(tmp_path / "a", {0.0: ppo_curve, 0.2: fast_curve}, gz=True)
+    b = write_run(tmp_path / "b", {0.0: ppo_curve, 0.2: fast_curve},
+                  env={"name": "swimmer", "episode_length": None})  # fmt: skip
+    res = rp.report([str(tmp_path)], tmp_path / "out", metric="eval", resamples=200)
+    rows = table(tmp_path / "out")
+    assert {r["env"] for r in rows} == {"hopper", "swimmer"}
+    r50 = next(r for r in rows if r["env"] == "hopper" and r["level_pct"] == "50")
+    assert float(r50["ratio"]) == 0.5  # eval every 10 epochs: 50 at epoch 100 vs 50
+    with (tmp_path / "out" / "final.csv").open() as f:
+        final = list(csv.DictReader(f))
+    ppo = next(r for r in final if r["env"] == "hopper" and r["method"] == "PPO")
+    # last 10 % of the 20 eval points: epochs 190, 200 -> PPO 95, 100
+    assert float(ppo["final_return"]) == pytest.approx(97.5)
+    demo = next(r for r in final if r["env"] == "hopper" and r["method"] != "PPO")
+    assert float(demo["final_return"]) == pytest.approx(100.0)
+    assert float(demo["auc_ratio"]) > 1.0
+    iqm = [r for r in final if "+" in r["env"]]
+    assert {r["method"] for r in iqm} == {"PPO", "DemoPPO (ratio 0.2)"}
+    assert float(next(r for r in iqm if r["method"] == "PPO")["final_return"]) == pytest.approx(
+        0.975
+    )  # normalised by PPO's maximum (100)
+    assert {p.name for p in res["figures"]} == {"curves.png", "curves_hopper.png",
+                                                "curves_swimmer.png"}  # fmt: skip
+    assert a.exists() and b.exists()
+
+
+def test_regenerates_byte_for_byte(tmp_path):
+    d = write_run(tmp_path / "run", {0.0: ppo_curve, 0.2: fast_curve})
+    rp.report([str(d)], tmp_path / "o1", resamples=300, plots=True)
+    rp.report([str(d)], tmp_path / "o2", resamples=300, plots=True)
+    for name in (
+        "table1.md",
+        "table1.csv",
+        "final.md",
+        "final.csv",
+        "diagnostics.csv",
+        "curves.png",
+    ):
+        assert (tmp_path / "o1" / name).read_bytes() == (tmp_path / "o2" / name).read_bytes(), name
+
+
+def test_methods_by_lfd_settings_and_diagnostics(tmp_path):
+    a = write_run(tmp_path / "a", {0.0: ppo_curve, 0.2: fast_curve})
+    b = write_run(tmp_path / "b", {0.2: fast_curve}, extra={"lfd.stop_epoch": 100000})
+    res = rp.report([str(a), str(b)], tmp_path / "out", resamples=200, plots=False)
+    methods = {r["method"] for r in table(tmp_path / "out")}
+    assert methods == {
+        "DemoPPO (ratio 0.2, stop_epoch=100)",
+        "DemoPPO (ratio 0.2, stop_epoch=100000)",
+    }
+    diag = res["diagnostics"]
+    assert "| hopper | DemoPPO (ratio 0.2, stop_epoch=100) | guided | 100 | 0.50 |" in diag
+    assert "| hopper | DemoPPO (ratio 0.2, stop_epoch=100) | after | 100 | n/a |" in diag
+    assert "| hopper | PPO | whole run | 200 | n/a |" in diag
+
+
+@pytest.mark.parametrize(
+    "case, match",
+    [
+        ("env_setup", "different setups"),
+        ("eval_settings", "different eval settings"),
+        ("steps", "different step counts.*--max-steps 100000"),
+        ("one_seed", "has 1 seed"),
+        ("no_csv", "metrics.csv is missing"),
+        ("half_written", r"line 1202 has 4 fields instead of 9 \(half-written"),
+        ("missing_rows", "run 1 has epochs"),
+        ("env_filter", "holds env 'hopper'"),
+        ("dup_seed", r"seed\(s\) \[0, 1, 2\] of one method appear twice"),
+        ("no_ppo", "no PPO runs"),
+        ("bad_metric", "--metric 'test'"),
+    ],
+)
+def test_clear_errors(tmp_path, case, match):
+    curves = {0.0: ppo_curve, 0.2: fast_curve}
+    a = write_run(tmp_path / "a", curves)
+    paths, kw = [str(a)], {"metric": "eval" if case == "eval_settings" else "train"}
+    if case == "env_setup":  # same env name, other env settings: a different task
+        paths.append(str(write_run(tmp_path / "b", curves, seeds=(5, 6),
+                                   env={"name": "hopper", "episode_length": 500})))  # fmt: skip
+    elif case == "eval_settings":
+        paths.append(str(write_run(tmp_path / "b", curves, seeds=(5, 6),
+                                   extra={"num_eval_envs": 16})))  # fmt: skip
+    elif case == "steps":
+        paths.append(str(write_run(tmp_path / "b", curves, seeds=(5, 6), epochs=100)))
+    elif case == "one_seed":
+        paths = [str(write_run(tmp_path / "b", curves, seeds=(0,)))]
+    elif case == "no_csv":
+        (a / "metrics.csv").unlink()
+    elif case == "half_written":
+        with (a / "metrics.csv").open("a") as f:
+            f.write("201,201000,0,0")
+    elif case == "missing_rows":  # the last epoch logged for run 0 only
+        lines = (a / "metrics.csv").read_text().splitlines()
+        (a / "metrics.csv").write_text("\n".join(lines[:-5]) + "\n")
+    elif case == "env_filter":
+        kw["envs"] = ["swimmer"]
+    elif case == "dup_seed":
+        paths.append(str(write_run(tmp_path / "b", curves)))
+    elif case == "no_ppo":
+        paths = [str(write_run(tmp_path / "b", {0.2: fast_curve}))]
+    elif case == "bad_metric":
+        kw["metric"] = "test"
+    out = tmp_path / "out"
+    with pytest.raises(rp.ReportError, match=match):
+        rp.report(paths, out, resamples=200, plots=False, **kw)
+    assert not out.exists()  # nothing written before the inputs are checked
+
+
+def test_cli_error_exit(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        rp.main([str(tmp_path / "nope"), "--out", str(tmp_path / "out")])
+    assert e.value.code == 2
+    assert "no such file or directory" in capsys.readouterr().err
