@@ -238,17 +238,26 @@ def _method_key(run: Run) -> tuple:
     return ("DemoPPO", run.ratio, tuple(sorted((k, json.dumps(v)) for k, v in lfd.items())))
 
 
-def _label(methods: list[Method]) -> None:
-    """PPO, or DemoPPO with its ratio and the LfD settings that differ between DemoPPO methods."""
-    demo = [m for m in methods if not m.is_ppo]
-    settings = [dict(m.key[2]) for m in demo]
-    differ = sorted({k for s in settings for k in s if len({t.get(k) for t in settings}) > 1})
-    for m in methods:
+def _differing(methods: list[Method]) -> set[str]:
+    settings = [dict(m.key[2]) for m in methods if not m.is_ppo]
+    return {k for s in settings for k in s if len({t.get(k) for t in settings}) > 1}
+
+
+def _label(groups: dict[str, list[Method]]) -> None:
+    """PPO, or DemoPPO with its ratio and the LfD settings that tell DemoPPO methods apart.
+
+    A setting that differs between envs names the method in every env (so methods pooled over
+    envs by label are the same method), except the dataset, which is naturally per env.
+    """
+    within = set().union(*(_differing(ms) for ms in groups.values()))
+    across = _differing([m for ms in groups.values() for m in ms]) - {"demos"}
+    differ = sorted((within | across) - set(LFD_LABEL_SKIP))
+    for m in (m for ms in groups.values() for m in ms):
         if m.is_ppo:
             m.label = "PPO"
             continue
         s = dict(m.key[2])
-        extra = "".join(f", {k}={json.loads(s[k])}" for k in differ if k not in LFD_LABEL_SKIP)
+        extra = "".join(f", {k}={json.loads(s[k])}" for k in differ if k in s)
         m.label = f"DemoPPO (ratio {m.ratio:g}{extra})"
 
 
@@ -292,8 +301,8 @@ def group(runs: list[Run], metric: str, max_steps: int | None) -> dict[str, list
             raise ReportError(f"{env}: no PPO runs (lfd_ratio 0) to compare with")
         if len(ms) < 2:
             raise ReportError(f"{env}: only PPO runs; no DemoPPO (lfd_ratio > 0) to compare")
-        _label(ms)
         out[env] = ms
+    _label(out)
     return out
 
 

@@ -223,3 +223,28 @@ def test_cli_error_exit(tmp_path, capsys):
         rp.main([str(tmp_path / "nope"), "--out", str(tmp_path / "out")])
     assert e.value.code == 2
     assert "no such file or directory" in capsys.readouterr().err
+
+
+def test_settings_that_differ_between_envs_name_the_method(tmp_path):
+    write_run(tmp_path / "a", {0.0: ppo_curve, 0.2: fast_curve}, extra={"lfd.demos": "a.npz"})
+    write_run(tmp_path / "b", {0.0: ppo_curve, 0.2: fast_curve},
+              env={"name": "swimmer", "episode_length": None},
+              extra={"lfd.threshold": 1.0, "lfd.demos": "b.npz"})  # fmt: skip
+    res = rp.report([str(tmp_path)], tmp_path / "out", resamples=200, plots=False)
+    labels = {(r["env"], r["method"]) for r in table(tmp_path / "out")}
+    # the datasets differ too, but only between envs: not part of the name
+    assert labels == {("hopper", "DemoPPO (ratio 0.2, threshold=0.9)"),
+                      ("swimmer", "DemoPPO (ratio 0.2, threshold=1.0)")}  # fmt: skip
+    assert "| PPO | hopper, swimmer |" in res["final"]
+    assert "| DemoPPO" not in res["final"].split("IQM")[1]  # different methods are not pooled
+
+
+def test_committed_results_regenerate(tmp_path):
+    """experiments/results/table1 is what the report computes from the committed CSVs."""
+    res = Path(__file__).resolve().parents[1] / "experiments" / "results" / "table1"
+    rp.report([str(res / "runs")], tmp_path, plots=False)
+    for name in ("table1.csv", "final.csv", "diagnostics.csv"):
+        assert (tmp_path / name).read_text() == (res / name).read_text(), name
+    # the Markdown names the run directories as given; the numbers are the same
+    strip = lambda s: s.replace(str(res / "runs"), "experiments/results/table1/runs")  # noqa: E731
+    assert strip((tmp_path / "table1.md").read_text()) == (res / "table1.md").read_text()

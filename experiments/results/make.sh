@@ -15,7 +15,10 @@ fi
 report() { python -m experiments.report "$@" > /dev/null; echo "wrote ${*: -1}"; }
 # Table 1 / Fig. 3, paper preset (hopper, swimmer; CPU)
 report $R/table1/runs --out $R/table1
+report $R/table1/runs --metric eval --out $R/table1/eval  # deterministic evaluation return
 # Brax-scale row (ant, humanoid; massive preset, H100)
 report $R/brax/runs --out $R/brax
-# Fig. 6: hopper, ratio 0.2 and 0.4 with guidance for the whole run, beside Table 1's PPO
-report $R/fig6/runs $R/table1/runs/hopper-paper --env hopper --out $R/fig6
+# Fig. 6: ratios 0.2 and 0.4 with guidance for the whole run, beside the PPO and DemoPPO runs
+# above. hopper: paper preset (CPU); ant: massive preset (H200), up to the 0.4 run's stop at 27.9 M
+report $R/fig6/runs $R/table1/runs/hopper-paper --env hopper --out $R/fig6/hopper
+report $R/fig6/brax-runs $R/brax/runs/ant-massive --env ant --max-steps 27852800 --out $R/fig6/ant-brax
