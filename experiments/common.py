@@ -40,6 +40,47 @@ def run_compose_app(config_name: str, fn, argv: list[str] | None = None):
         raise
 
 
+class _PipeSafe:
+    """A stdout that survives its reader going away (``| tee log`` ended by the same Ctrl-C).
+
+    On the first failed write or flush, file descriptor 1 is pointed at /dev/null, so the rest of
+    the graceful shutdown (checkpoint, metrics, summary) runs and the exit status stays ours.
+    """
+
+    def __init__(self, stream):
+        self._stream, self._dead = stream, False
+
+    def _guard(self, fn, *args):
+        if not self._dead:
+            try:
+                return fn(*args)
+            except (BrokenPipeError, ValueError, OSError):
+                self._dead = True
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                try:
+                    os.dup2(devnull, self._stream.fileno())
+                except (OSError, ValueError):
+                    pass
+                os.close(devnull)
+        return None
+
+    def write(self, text: str) -> int:
+        self._guard(self._stream.write, text)
+        return len(text)
+
+    def flush(self) -> None:
+        self._guard(self._stream.flush)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def protect_stdout() -> None:
+    """Makes ``print``/progress bars harmless once stdout's pipe is closed (CLI entry points)."""
+    if not isinstance(sys.stdout, _PipeSafe):
+        sys.stdout = _PipeSafe(sys.stdout)
+
+
 def set_precision(precision: str) -> None:
     """Sets jax_default_matmul_precision (MuJoCo Playground recommends 'highest' for MJX)."""
     allowed = ("highest", "high", "default", "float32", "tensorfloat32", "bfloat16")

@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from demoppo_jax.config import flatten
 from experiments import schema
-from experiments.common import UserError, fail, load_demo_frames, set_precision
+from experiments.common import UserError, fail, load_demo_frames, protect_stdout, set_precision
 
 schema.register()
 
@@ -121,6 +121,22 @@ def _hydra_overrides() -> list[str]:
         return []
 
 
+def _already_finished(run_dir: Path, epoch: int, config) -> dict:
+    """Resuming a finished run changes nothing: its summary.json and files stay as they are."""
+    steps = epoch * config.steps_per_epoch
+    print(
+        f"resume={run_dir}: the run already finished ({epoch} epochs, {steps:,} env steps per "
+        f"run); nothing changed. To train it further pass total_steps=N with N > {steps}"
+    )
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        summary = {"run_dir": str(run_dir.absolute()), "epochs": epoch}
+    summary["exit_code"] = 0
+    summary["already_finished"] = True
+    return summary
+
+
 def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     """Runs the whole job described by a composed config. Returns the summary dict."""
     overrides = _hydra_overrides() if overrides is None else overrides
@@ -194,6 +210,8 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         start_chunk = int(progress["chunk"]) + 1
         resume_epoch = int(progress["epoch"])
         skipped = [s for s in ckpt.checkpoint_steps(run_dir) if s > step]
+        if resume_epoch >= config.num_epochs and not skipped:
+            return _already_finished(run_dir, resume_epoch, config)
     # WRITE THE RUN DIRECTORY
     if not cfg.resume and cfg.overwrite:
         for m in ("checkpoints", "tb", "metrics.csv", "summary.json", "learning_curve.png"):
@@ -359,6 +377,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    protect_stdout()
     try:
         summary = train(cfg)
     except UserError as e:

@@ -83,6 +83,18 @@ def test_existing_run_dir_is_refused_and_untouched(full_run):
     assert _snapshot(d) == before
 
 
+def test_resume_of_a_finished_run_changes_nothing(full_run, capsys):
+    d, _ = full_run
+    before = _snapshot(d)
+    s = _train(["resume=" + str(d)])
+    assert s["exit_code"] == 0 and s["already_finished"] and s["epochs"] == 8
+    assert s["env_steps_per_run"] == 256 and s["status"] == "done"  # the run's own summary
+    assert "already finished (8 epochs, 256 env steps per run); nothing changed" in (
+        capsys.readouterr().out
+    )
+    assert _snapshot(d) == before  # summary.json, metrics.csv, checkpoints: untouched
+
+
 def test_resume_with_other_env_is_refused(full_run):
     d, _ = full_run
     before = _snapshot(d)

@@ -345,6 +345,30 @@ def test_signals_and_kill9_lose_nothing_and_resume_exactly(base_run, compile_cac
     _same_rows(_rows(d), _rows(ref))
 
 
+def test_ctrl_c_through_a_closed_pipe_still_shuts_down_gracefully(
+    base_run, compile_cache, tmp_path
+):
+    """`experiments.run ... | tee log` and Ctrl-C: tee dies first, then every write to stdout
+    fails; the run still checkpoints, writes its metrics and summary, and exits 0."""
+    d = tmp_path / "piped"
+    env = dict(os.environ, JAX_PLATFORMS="cpu", PYTHONUNBUFFERED="1",
+               JAX_COMPILATION_CACHE_DIR=str(compile_cache),
+               JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS="0")  # fmt: skip
+    args = [*BASE, "total_steps=100000000", "logging.progress=true", f"logging.run_dir={d}"]
+    p = subprocess.Popen([sys.executable, "-m", "experiments.run", *args], cwd=REPO, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)  # fmt: skip
+    log = tmp_path / "none.log"
+    log.write_text("(stdout was the closed pipe)")
+    _wait_rows(p, d, 2 * CHUNK, log)
+    p.stdout.close()  # the reader (tee) is gone
+    p.send_signal(signal.SIGINT)
+    assert _finish(p, log) == 0
+    e = _epochs(d)
+    assert e == list(range(1, e[-1] + 1)) and ckpt.checkpoint_steps(d)[-1] == e[-1]
+    summary = json.loads((d / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["epochs"] == e[-1]
+
+
 def test_signal_after_the_checkpoint_decision_still_checkpoints(tmp_path, monkeypatch):
     """checkpoint_every=1000: only the interrupt can trigger a save. The signal lands in the
     progress-bar update, after on_chunk decided not to save: the final save must still happen."""
