@@ -547,6 +547,14 @@ def _csv(path: Path, header: list[str], rows: list[list]) -> None:
         w.writerows([[cell(v) for v in row] for row in rows])
 
 
+def _write(out: Path, stem: str, lines: list[str], header: list[str], rows: list[list]) -> str:
+    """``<stem>.md`` from ``lines`` and ``<stem>.csv`` from ``header`` + ``rows``; the Markdown."""
+    text = "\n".join(lines) + "\n"
+    (out / f"{stem}.md").write_text(text)
+    _csv(out / f"{stem}.csv", header, rows)
+    return text
+
+
 def _method_desc(m: Method) -> str:
     seeds = [r.seed for r in m.runs]
     return f"{m.label}: {len(seeds)} seeds ({', '.join(map(str, seeds))})"
@@ -628,10 +636,10 @@ def write_table1(out: Path, comps: list[Comparison], curves: dict, opts) -> str:
             + ". From: "
             + ", ".join(sorted({r.source for m in cv.methods for r in m.runs}))
         )
-    text = "\n".join(lines) + "\n"
-    (out / "table1.md").write_text(text)
-    _csv(
-        out / "table1.csv",
+    return _write(
+        out,
+        "table1",
+        lines,
         [
             "env",
             "method",
@@ -647,7 +655,6 @@ def write_table1(out: Path, comps: list[Comparison], curves: dict, opts) -> str:
         ],
         rows_csv,
     )
-    return text
 
 
 def write_final(out: Path, groups: dict, comps: list[Comparison], opts) -> str:
@@ -702,16 +709,16 @@ def write_final(out: Path, groups: dict, comps: list[Comparison], opts) -> str:
             scores = []
             for e in envs:
                 ppo = groups[e][0]
-                top = np.stack([_final_curve(ppo, opts) for _ in [0]])[0]
+                top = _final_curve(ppo, opts)
                 m = next(m for m in groups[e] if m.label == label)
                 scores.append(final_returns(m, opts.metric) / top)
             mu, lo, hi = iqm_ci(scores, opts.resamples, opts.seed)
             lines.append(f"| {label} | {', '.join(envs)} | {mu:.3f} [{lo:.3f}, {hi:.3f}] |")
             rows_csv.append(["+".join(envs), label, sum(map(len, scores)), mu, lo, hi, "", "", ""])
-    text = "\n".join(lines) + "\n"
-    (out / "final.md").write_text(text)
-    _csv(
-        out / "final.csv",
+    return _write(
+        out,
+        "final",
+        lines,
         [
             "env",
             "method",
@@ -725,7 +732,6 @@ def write_final(out: Path, groups: dict, comps: list[Comparison], opts) -> str:
         ],
         rows_csv,
     )
-    return text
 
 
 def _final_curve(ppo: Method, opts) -> float:
@@ -776,14 +782,13 @@ def write_diagnostics(out: Path, groups: dict, opts) -> str:
                     + " |"
                 )
                 rows_csv.append([env, m.label, name, int(sel.sum()), *vals])
-    text = "\n".join(lines) + "\n"
-    (out / "diagnostics.md").write_text(text)
-    _csv(
-        out / "diagnostics.csv",
+    return _write(
+        out,
+        "diagnostics",
+        lines,
         ["env", "method", "phase", "epochs", *[k.replace("/", "_") for k in DIAGNOSTICS]],
         rows_csv,
     )
-    return text
 
 
 def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
