@@ -16,9 +16,9 @@ report() { python -m experiments.report "$@" > /dev/null; echo "wrote ${*: -1}";
 # Table 1 / Fig. 3, paper preset (hopper, swimmer; CPU)
 report $R/table1/runs --out $R/table1
 report $R/table1/runs --metric eval --out $R/table1/eval  # deterministic evaluation return
-# hopper on fresh seeds 100-104, alone and pooled with seeds 0-4
+# hopper and swimmer on fresh seeds 100-104, alone and pooled with seeds 0-4
 report $R/fresh-seeds/runs --out $R/fresh-seeds
-report $R/table1/runs/hopper-paper $R/fresh-seeds/runs --out $R/fresh-seeds/pooled-10-seeds
+report $R/table1/runs $R/fresh-seeds/runs --out $R/fresh-seeds/pooled-10-seeds
 # Brax-scale row (ant, humanoid; massive preset, H100)
 report $R/brax/runs --out $R/brax
 # Fig. 6: ratios 0.2 and 0.4 with guidance for the whole run, beside the PPO and DemoPPO runs
