@@ -10,26 +10,19 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import jax
-from hydra import compose, initialize_config_dir
 
 from demoppo_jax.train import make_env, make_train
 from experiments import schema
-from experiments.common import load_demo_frames, set_precision
+from experiments.common import load_demo_frames, run_compose_app, set_precision
 
 KEYS = ("train/policy_loss", "train/value_loss", "lfd/loss", "lfd/dp_logprob", "lfd/dp_advantage",
         "lfd/selected_frac", "train/approx_kl", "train/log_std_mean", "health/finite_params",
         "train/episode_return")  # fmt: skip
 
 
-def main(argv: list[str]) -> None:
-    epochs, overrides = int(argv[0]), argv[1:]
-    schema.register()
-    conf = Path(__file__).resolve().parents[1] / "experiments" / "conf"
-    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
-        cfg = compose("config", overrides=overrides)
+def run(cfg, epochs: int) -> None:
     set_precision(cfg.matmul_precision)
     config = schema.to_train_config(cfg)
     config.validate()
@@ -46,4 +39,5 @@ def main(argv: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    schema.register()
+    run_compose_app("config", lambda cfg: run(cfg, int(sys.argv[1])), sys.argv[2:])

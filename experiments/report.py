@@ -33,6 +33,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from demoppo_jax.config import flatten
+
 LEVELS = (85, 70, 50, 20)
 # The paper's Table 1: DemoPPO's / PPO's env steps to reach x % of PPO's maximum reward.
 PAPER_TABLE1 = {
@@ -92,16 +94,6 @@ class Run:
     columns: dict[str, np.ndarray]  # metric -> [E] (NaN where absent)
 
 
-def _flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict) and v:
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def find_run_dirs(paths: list[str]) -> list[Path]:
     """Run directories named by ``paths``: each itself, or the run dirs found below it."""
     found = []
@@ -137,7 +129,7 @@ def load_runs(run_dir: Path) -> list[Run]:
     if csv_path is None:
         raise ReportError(f"{run_dir}: metrics.csv is missing (the run logged no epoch yet?)")
     try:
-        config = _flatten(yaml.safe_load(cfg_path.read_text()) or {})
+        config = flatten(yaml.safe_load(cfg_path.read_text()) or {})
     except yaml.YAMLError as e:
         raise ReportError(f"{cfg_path}: not valid YAML ({e})") from None
     if "env.name" not in config:
@@ -283,7 +275,8 @@ def group(runs: list[Run], metric: str, max_steps: int | None) -> dict[str, list
             raise ReportError(f"{env}: runs log different env-step grids (steps per epoch differ)")
         methods: dict[tuple, Method] = {}
         for r in env_runs:
-            methods.setdefault(_method_key(r), Method(env, _method_key(r))).runs.append(r)
+            key = _method_key(r)
+            methods.setdefault(key, Method(env, key)).runs.append(r)
         for m in methods.values():
             seeds = [r.seed for r in m.runs]
             dup = sorted({s for s in seeds if seeds.count(s) > 1})
@@ -657,7 +650,7 @@ def write_table1(out: Path, comps: list[Comparison], curves: dict, opts) -> str:
     )
 
 
-def write_final(out: Path, groups: dict, comps: list[Comparison], opts) -> str:
+def write_final(out: Path, groups: dict, curves: dict, comps: list[Comparison], opts) -> str:
     lines = [
         "# Final return and area under the curve",
         "",
@@ -708,8 +701,7 @@ def write_final(out: Path, groups: dict, comps: list[Comparison], opts) -> str:
                 continue
             scores = []
             for e in envs:
-                ppo = groups[e][0]
-                top = _final_curve(ppo, opts)
+                top = float(curves[e].values[0].mean(0).max())  # PPO's, as in Table 1
                 m = next(m for m in groups[e] if m.label == label)
                 scores.append(final_returns(m, opts.metric) / top)
             mu, lo, hi = iqm_ci(scores, opts.resamples, opts.seed)
@@ -732,12 +724,6 @@ def write_final(out: Path, groups: dict, comps: list[Comparison], opts) -> str:
         ],
         rows_csv,
     )
-
-
-def _final_curve(ppo: Method, opts) -> float:
-    """PPO's maximum mean (smoothed) return: the normaliser of pooled scores."""
-    c = build_curves(ppo.env, [ppo], opts.metric, opts.smooth)
-    return float(c.values[0].mean(0).max())
 
 
 def write_diagnostics(out: Path, groups: dict, opts) -> str:
@@ -901,7 +887,7 @@ def report(
     out.mkdir(parents=True, exist_ok=True)
     res = {
         "table1": write_table1(out, comps, curves, opts),
-        "final": write_final(out, groups, comps, opts),
+        "final": write_final(out, groups, curves, comps, opts),
         "diagnostics": write_diagnostics(out, groups, opts),
     }
     if plots:

@@ -32,9 +32,8 @@ one() {
   local j=$1 e=${1%%-*} d=/tmp/r/$1 t0=$SECONDS
   timeout 200 python3 -m experiments.make_demos env=$e expert.checkpoint=demos/$e/expert_ppo/policy \
     episodes=${EPISODES:-100} out=/tmp/r/$e.npz > /tmp/r/$j.demos.log 2>&1
-  local t=$T
-  timeout $((t + 120)) python3 -m experiments.run $COMMON ${ARGS[$j]} lfd.demos=/tmp/r/$e.npz $EXTRA \
-    time_limit_s=$t logging.run_dir=$d > /tmp/r/$j.log 2>&1
+  timeout $((T + 120)) python3 -m experiments.run $COMMON ${ARGS[$j]} lfd.demos=/tmp/r/$e.npz $EXTRA \
+    time_limit_s=$T logging.run_dir=$d > /tmp/r/$j.log 2>&1
   echo "[$j] exit $? after $((SECONDS - t0)) s" >> /tmp/r/$j.log
   tar czf $OUT/$j.tgz -C /tmp/r $j.log $j.demos.log $(cd /tmp/r && ls -d $j/metrics.csv \
     $j/config.yaml $j/train_config.json $j/summary.json $j/learning_curve.png 2>/dev/null)
