@@ -74,12 +74,18 @@ def scaled_config(name, shape: tp.Shape, ep_len, num_envs, unroll, devices, rati
 # learning-curve comparison
 
 
-def _rel(x, y) -> float:
+# metrics whose value is a cancelling sum of terms of size ~1 (normalised advantages): their
+# difference is measured against that size, not against the ~1e-3 they cancel to
+UNIT_SCALE = ("train/policy_loss",)
+
+
+def _rel(x, y, scale: float | None = None) -> float:
     x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
     ok = np.isfinite(x) & np.isfinite(y)
     if not ok.any():
         return 0.0
-    return float(np.max(np.abs(x[ok] - y[ok]) / (np.abs(x[ok]) + 1e-6)))
+    denom = np.abs(x[ok]) + 1e-6 if scale is None else scale
+    return float(np.max(np.abs(x[ok] - y[ok]) / denom))
 
 
 def run_curve(trainer, chunks: int) -> dict[str, np.ndarray]:
@@ -98,7 +104,9 @@ def compare_curves(ref: dict, other: dict, k: int, last: int, tol: float) -> dic
     from scipy import stats
 
     keys = [key for key in ref if key.startswith("train/") and np.isfinite(ref[key][:k]).any()]
-    per_key = {key: _rel(ref[key][:k], other[key][:k]) for key in keys}
+    per_key = {
+        key: _rel(ref[key][:k], other[key][:k], 1.0 if key in UNIT_SCALE else None) for key in keys
+    }
     worst = max(per_key, key=per_key.get) if per_key else None
     a, b = ref[METRIC][-last:], other[METRIC][-last:]
     a, b = a[np.isfinite(a)], b[np.isfinite(b)]

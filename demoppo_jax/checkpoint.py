@@ -332,8 +332,12 @@ def _without_lfd(config: TrainConfig) -> TrainConfig:
     """Same networks and env, no demonstrations needed (for evaluation / policy loading)."""
     import dataclasses
 
+    def no_ratio(k, v):  # same grid (so the same state tree), every ratio 0
+        return (k, tuple(0.0 for _ in v)) if k == "lfd.ratio" else (k, v)
+
     return dataclasses.replace(
         config,
         lfd=dataclasses.replace(config.lfd, ratio=0.0),
-        lfd_sweep=tuple(0.0 for _ in config.ratios),
+        lfd_sweep=tuple(0.0 for _ in config.lfd_sweep),
+        sweep=tuple(no_ratio(k, v) for k, v in config.sweep),
     )

@@ -7,6 +7,7 @@ is allowed, before anything is compiled or written.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from typing import Any
 
@@ -53,6 +54,19 @@ def _check_types(obj, prefix: str = "") -> None:
 
 
 NETWORK_PRECISIONS = ("default", "high", "highest")
+ADVANTAGES = ("td", "td_positive", "constant")
+# form of the D_p term: unclipped (eq. 5); clipped (PPO's clipped surrogate against pi_old's
+# likelihood of the demo action); separate (own gradient steps after PPO's, own KL budget)
+TERMS = ("unclipped", "clipped", "separate")
+# Settings a sweep may vary: each is traced per run (no array shape depends on it), so a grid
+# of them x seeds trains as one vmapped program. Categorical ones are traced as an index.
+SWEEPABLE = (
+    "lfd.ratio", "lfd.threshold", "lfd.coef", "lfd.stop_epoch", "lfd.decay",
+    "lfd.advantage", "lfd.advantage_constant", "lfd.term", "lfd.action_limit",
+    "ppo.policy_lr", "ppo.value_lr", "ppo.gamma", "ppo.gae_lambda", "ppo.clip_eps",
+    "ppo.target_kl", "ppo.entropy_coef", "ppo.reward_scaling",
+)  # fmt: skip
+CATEGORICAL = {"lfd.advantage": ADVANTAGES, "lfd.term": TERMS}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,24 +160,34 @@ class PPOConfig:
 
 @dataclasses.dataclass(frozen=True)
 class LfDConfig:
-    """Demonstration guidance (paper section III): K-means over E, D_p selection, eq. 5 term."""
+    """Demonstration guidance (paper section III): K-means over E, D_p selection, eq. 5 term.
+
+    Defaults: chosen by the calibration sweeps (experiments/results/calibration/): separate D_p
+    steps with a constant advantage, H = the largest of E's own distances, guidance for the whole
+    run. The paper's eq. 5 as written (unclipped term in PPO's loss, one-step-TD advantages,
+    H = 0.9-quantile, off after 100 epochs) is the `lfd=paper` group.
+    """
 
     ratio: float = 0.0  # demo frames sampled per epoch as a fraction of |E|; 0 disables LfD
     demos: str | None = None  # dataset path; None -> demos/<env>/expert.npz
     num_clusters: int = 8  # K for the K-means over E's observations
     num_action_clusters: int | None = None  # K for E's actions; None -> num_clusters
     threshold_mode: str = "quantile"  # quantile: H = q-quantile of E's own distances; absolute
-    threshold: float = 0.9  # q in (0, 1] (quantile mode) or H in normalised units (absolute)
+    threshold: float = 1.0  # q in (0, 1] (quantile mode) or H in normalised units (absolute)
     kmeans_iters: int = 25  # Lloyd iteration cap
     kmeans_tol: float = 1e-4  # stop when the largest centroid shift is below this
     kmeans_init: str = "kmeans++"  # kmeans++ | random
     kmeans_max_points: int = 8192  # K-means runs on a uniform subsample of E of at most this size
-    stop_epoch: int = 100  # guidance is switched off from this epoch on (paper: "after several")
+    stop_epoch: int = 1_000_000  # guidance off from this epoch on (paper: "after several")
     schedule: str = "constant"  # ratio schedule while on: constant | linear | exponential
     decay: float = 0.97  # per-epoch factor of the exponential schedule
-    advantage: str = "td"  # D_p advantage: td (critic 1-step TD) | td_positive | constant
+    advantage: str = "constant"  # D_p advantage: td (critic 1-step TD) | td_positive | constant
     advantage_constant: float = 1.0  # advantage given to every D_p frame in 'constant' mode
     coef: float = 1.0  # weight of the D_p term in the policy loss
+    term: str = "separate"  # form of the D_p term (TERMS)
+    # share of the demo frames (the last ones, whole episodes when recorded in order) never
+    # sampled for D_p: lfd/holdout_logprob is the policy's mean log-likelihood on them
+    holdout: float = 0.02
     # demo actions clipped to +-this before the policy's inverse transform: a tanh policy's
     # target for a saturated demo action is atanh(limit) (0.995: 3.0; 1.0: atanh(1 - 1e-6) = 7.25)
     action_limit: float = 1.0
@@ -226,10 +250,15 @@ class LfDConfig:
         )
         _check(0.0 < self.decay <= 1.0, f"lfd.decay must be in (0, 1], got {self.decay!r}")
         _check(
-            self.advantage in ("td", "td_positive", "constant"),
+            self.advantage in ADVANTAGES,
             f"lfd.advantage must be td, td_positive or constant; got {self.advantage!r}",
         )
+        _check(
+            self.term in TERMS,
+            f"lfd.term must be one of {', '.join(TERMS)}; got {self.term!r}",
+        )
         _check(self.coef >= 0, f"lfd.coef must be >= 0, got {self.coef!r}")
+        _check(0.0 <= self.holdout < 1.0, f"lfd.holdout must be in [0, 1), got {self.holdout!r}")
         _check(
             0.0 < self.action_limit <= 1.0,
             f"lfd.action_limit must be in (0, 1], got {self.action_limit!r}",
@@ -250,20 +279,50 @@ class TrainConfig:
     epochs_per_chunk: int = 5  # epochs per compiled lax.scan chunk (host loop granularity)
     seed: int = 0  # base seed; run i uses seed + i
     seeds: int = 1  # independent seeds trained in one vmapped program
-    lfd_sweep: tuple[float, ...] = ()  # optional extra lfd.ratio values vmapped with the seeds
+    lfd_sweep: tuple[float, ...] = ()  # shorthand for sweep (("lfd.ratio", values),)
+    # ((key, values), ...) over SWEEPABLE keys: their grid (x seeds) trains as one program
+    sweep: tuple[tuple[str, tuple[Any, ...]], ...] = ()
     num_eval_envs: int = 4  # deterministic-policy eval episodes between chunks (0 = off)
     num_devices: int = 1  # data-parallel devices (envs sharded over a 1-D mesh)
     ppo: PPOConfig = dataclasses.field(default_factory=PPOConfig)
     lfd: LfDConfig = dataclasses.field(default_factory=LfDConfig)
 
     @property
+    def swept(self) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+        """The sweep with ``lfd_sweep`` folded in as ``lfd.ratio``."""
+        extra = (("lfd.ratio", tuple(self.lfd_sweep)),) if self.lfd_sweep else ()
+        return extra + tuple((k, tuple(v)) for k, v in self.sweep)
+
+    @property
+    def grid(self) -> tuple[dict[str, Any], ...]:
+        """Each grid point's swept values (the first key varies slowest); ({},) without sweep."""
+        keys = [k for k, _ in self.swept]
+        return tuple(dict(zip(keys, p)) for p in itertools.product(*(v for _, v in self.swept)))
+
+    @property
     def ratios(self) -> tuple[float, ...]:
-        """LfD ratio of each vmapped run (seed-major: seeds x ratios)."""
-        return self.lfd_sweep or (self.lfd.ratio,)
+        """LfD ratio of each grid point (runs are seed-major: seeds x grid points)."""
+        return tuple(float(g.get("lfd.ratio", self.lfd.ratio)) for g in self.grid)
 
     @property
     def num_runs(self) -> int:
-        return self.seeds * len(self.ratios)
+        return self.seeds * len(self.grid)
+
+    def run_values(self, run: int) -> dict[str, Any]:
+        """Swept values of vmapped run ``run``."""
+        return self.grid[run % len(self.grid)]
+
+    def at(self, values: dict[str, Any]) -> TrainConfig:
+        """This config with ``values`` ({"lfd.coef": 0.1, ...}) applied and no sweep."""
+        parts: dict[str, dict[str, Any]] = {"ppo": {}, "lfd": {}}
+        for k, v in values.items():
+            group, name = k.split(".", 1)
+            parts[group][name] = v
+        return dataclasses.replace(
+            self, lfd_sweep=(), sweep=(),
+            ppo=dataclasses.replace(self.ppo, **parts["ppo"]),
+            lfd=dataclasses.replace(self.lfd, **parts["lfd"]),
+        )  # fmt: skip
 
     @property
     def steps_per_epoch(self) -> int:
@@ -315,7 +374,30 @@ class TrainConfig:
                 _TYPES["float"][0](r) and 0.0 <= r <= 1.0,
                 f"lfd_sweep values must be numbers in [0, 1], got {r!r}",
             )
+        self._validate_sweep()
         self.lfd.validate(self.ppo.batch_size if max(self.ratios) > 0 else None)
+
+    def _validate_sweep(self) -> None:
+        keys = [k for k, _ in self.swept]
+        for k in keys:
+            _check(
+                k in SWEEPABLE,
+                f"sweep.{k} cannot be swept: only settings no array shape depends on are traced "
+                f"per run ({', '.join(SWEEPABLE)}); shapes (K, batch sizes, networks), modes "
+                "and env settings need separate runs",
+            )
+        _check(len(set(keys)) == len(keys), f"swept twice (sweep and lfd_sweep?): {keys}")
+        for k, values in self.swept:
+            _check(len(values) >= 1, f"sweep.{k} needs at least one value, got {list(values)}")
+            for v in values:
+                try:
+                    self.at({k: v}).lfd.validate()
+                    self.at({k: v}).ppo.validate()
+                except ConfigError as e:
+                    raise ConfigError(f"sweep.{k} value {v!r}: {e}") from None
+        if self.swept:  # every grid point is a valid single run
+            for g in self.grid:
+                self.at(g).validate()
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -330,4 +412,5 @@ class TrainConfig:
         lfd = dict(d.pop("lfd", {}))
         d["env_overrides"] = tuple(tuple(kv) for kv in d.get("env_overrides", ()))
         d["lfd_sweep"] = tuple(d.get("lfd_sweep", ()))
+        d["sweep"] = tuple((k, tuple(v)) for k, v in d.get("sweep", ()))
         return cls(ppo=PPOConfig(**ppo), lfd=LfDConfig(**lfd), **d)

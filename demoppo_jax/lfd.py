@@ -15,7 +15,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from demoppo_jax import kmeans as km
-from demoppo_jax.config import LfDConfig
+from demoppo_jax.config import ADVANTAGES, LfDConfig
 
 
 @struct.dataclass
@@ -37,6 +37,29 @@ class DpBatch:
     raw_action: jax.Array  # [M, action_size] pre-transform actions (log-prob target)
     advantage: jax.Array  # [M]
     mask: jax.Array  # [M] 1.0 = in D_p
+    log_prob: jax.Array | None = None  # [M] log pi_old(raw_action | obs) (clipped term only)
+
+
+def num_holdout(cfg: LfDConfig, n_frames: int) -> int:
+    """Demo frames held out of D_p sampling (the last ones): floor(holdout * N), < N."""
+    return min(int(cfg.holdout * n_frames), n_frames - 1)
+
+
+def knob(cfg, hp: dict | None, key: str):
+    """Setting ``key`` ("lfd.coef") of this run: traced from ``hp`` when swept, else static."""
+    if hp is not None and key in hp:
+        return hp[key]
+    return getattr(cfg, key.split(".", 1)[1])
+
+
+def select_mode(mode, options: tuple[str, ...], values: dict[str, jax.Array]) -> jax.Array:
+    """``values[mode]``; ``mode`` is a static name or a traced index into ``options``."""
+    if isinstance(mode, str):
+        return values[mode]
+    out = values[options[-1]]
+    for i in range(len(options) - 2, -1, -1):
+        out = jnp.where(mode == i, values[options[i]], out)
+    return out
 
 
 def max_demo_frames(max_ratio: float, batch_size: int, num_minibatches: int) -> int:
@@ -45,22 +68,26 @@ def max_demo_frames(max_ratio: float, batch_size: int, num_minibatches: int) -> 
     return math.ceil(n / num_minibatches) * num_minibatches
 
 
-def scheduled_ratio(cfg: LfDConfig, ratio: jax.Array, epoch: jax.Array) -> jax.Array:
+def scheduled_ratio(
+    cfg: LfDConfig, ratio: jax.Array, epoch: jax.Array, hp: dict | None = None
+) -> jax.Array:
     """The ratio in force at ``epoch``: scheduled while epoch < stop_epoch, 0 afterwards."""
     e = epoch.astype(jnp.float32)
+    stop = knob(cfg, hp, "lfd.stop_epoch")
     if cfg.schedule == "linear":
-        factor = jnp.maximum(0.0, 1.0 - e / max(cfg.stop_epoch, 1))
+        factor = jnp.maximum(0.0, 1.0 - e / jnp.maximum(stop, 1))
     elif cfg.schedule == "exponential":
-        factor = cfg.decay**e
+        factor = knob(cfg, hp, "lfd.decay") ** e
     else:
         factor = jnp.ones(())
-    return jnp.where(epoch < cfg.stop_epoch, ratio * factor, 0.0)
+    return jnp.where(epoch < stop, ratio * factor, 0.0)
 
 
-def _threshold(cfg: LfDConfig, own_dist: jax.Array) -> jax.Array:
+def _threshold(cfg: LfDConfig, own_dist: jax.Array, hp: dict | None) -> jax.Array:
+    h = knob(cfg, hp, "lfd.threshold")
     if cfg.threshold_mode == "quantile":
-        return jnp.quantile(own_dist, cfg.threshold)
-    return jnp.asarray(cfg.threshold, jnp.float32)
+        return jnp.quantile(own_dist, h)
+    return jnp.asarray(h, jnp.float32)
 
 
 def build_dp_batch(
@@ -76,8 +103,9 @@ def build_dp_batch(
     ratio: jax.Array,
     td_mean: jax.Array,
     td_std: jax.Array,
-    gamma: float,
-    reward_scaling: float,
+    gamma: float | jax.Array,
+    reward_scaling: float | jax.Array,
+    hp: dict[str, jax.Array] | None = None,
 ) -> tuple[DpBatch, dict[str, jax.Array]]:
     """Selects D_p for one epoch.
 
@@ -89,6 +117,8 @@ def build_dp_batch(
         errors are standardised with them, so A > 0 means "better than the agent's average
         transition" (a like-for-like comparison: GAE statistics would mix a multi-step
         estimator into a one-step one and flip the sign while the critic is still untrained).
+      hp: this run's swept settings (``knob``); the frames held out by ``lfd.holdout`` are
+        never sampled.
     """
     k_sub, k_obs, k_act, k_demo = jax.random.split(key, 4)
     n = e_obs.shape[0]
@@ -106,10 +136,11 @@ def build_dp_batch(
         k_obs, x_obs, cfg.num_clusters, cfg.kmeans_iters, cfg.kmeans_tol, cfg.kmeans_init
     )
     ka = km.kmeans(k_act, x_act, k_a, cfg.kmeans_iters, cfg.kmeans_tol, cfg.kmeans_init)
-    h_obs = _threshold(cfg, km.nearest_distance(x_obs, ko.centroids))
-    h_act = _threshold(cfg, km.nearest_distance(x_act, ka.centroids))
-    # SAMPLE DEMO FRAMES AND SELECT D_p
-    di = jax.random.randint(k_demo, (capacity,), 0, demos.obs.shape[0])
+    h_obs = _threshold(cfg, km.nearest_distance(x_obs, ko.centroids), hp)
+    h_act = _threshold(cfg, km.nearest_distance(x_act, ka.centroids), hp)
+    # SAMPLE DEMO FRAMES (NOT THE HELD-OUT ONES) AND SELECT D_p
+    n_demo = demos.obs.shape[0]
+    di = jax.random.randint(k_demo, (capacity,), 0, n_demo - num_holdout(cfg, n_demo))
     d_obs, d_next, d_act = demos.obs[di], demos.next_obs[di], demos.action[di]
     d_rew, d_term = demos.reward[di], demos.terminated[di]
     n_active = jnp.floor(ratio * n)
@@ -118,16 +149,15 @@ def build_dp_batch(
     dist_act = km.nearest_distance(d_act, ka.centroids)
     mask = (active & (dist_obs <= h_obs) & (dist_act <= h_act)).astype(jnp.float32)
     # ADVANTAGES OF D_p FRAMES
-    if cfg.advantage == "constant":
-        adv = jnp.full((capacity,), cfg.advantage_constant, jnp.float32)
-    else:
+    mode = knob(cfg, hp, "lfd.advantage")
+    adv = {"constant": jnp.full((capacity,), knob(cfg, hp, "lfd.advantage_constant"), jnp.float32)}
+    if not (isinstance(mode, str) and mode == "constant"):
         v = networks.value_apply(value_params, normalizer, d_obs)
         v_next = networks.value_apply(value_params, normalizer, d_next)
         td = d_rew * reward_scaling + gamma * (1.0 - d_term) * v_next - v
-        adv = (td - td_mean) / td_std
-        if cfg.advantage == "td_positive":
-            adv = jnp.maximum(adv, 0.0)
-    adv = jax.lax.stop_gradient(adv)
+        adv["td"] = (td - td_mean) / td_std
+        adv["td_positive"] = jnp.maximum(adv["td"], 0.0)
+    adv = jax.lax.stop_gradient(select_mode(mode, ADVANTAGES, adv))
     n_sel = jnp.sum(mask)
     metrics = {
         "lfd/ratio": ratio,
@@ -142,11 +172,24 @@ def build_dp_batch(
         "lfd/act_threshold": h_act,
         "lfd/dp_advantage": jnp.sum(mask * adv) / jnp.maximum(n_sel, 1.0),
     }
-    target = jnp.clip(d_act, -cfg.action_limit, cfg.action_limit)  # selection used d_act as is
+    limit = knob(cfg, hp, "lfd.action_limit")
+    target = jnp.clip(d_act, -limit, limit)  # selection used d_act as is
     batch = DpBatch(
         obs=d_obs, raw_action=networks.env_action_to_raw(target), advantage=adv, mask=mask
     )
     return batch, metrics
+
+
+def holdout_logprob(cfg: LfDConfig, networks, policy_params, normalizer, demos: DemoFrames,
+                    hp: dict | None = None) -> jax.Array:  # fmt: skip
+    """Mean log pi(a|s) over the held-out demo frames (NaN when none are held out)."""
+    k = num_holdout(cfg, demos.obs.shape[0])
+    if k < 1:
+        return jnp.array(jnp.nan, jnp.float32)
+    limit = knob(cfg, hp, "lfd.action_limit")
+    obs, act = demos.obs[-k:], jnp.clip(demos.action[-k:], -limit, limit)
+    mean, log_std = networks.dist_params(policy_params, normalizer, obs)
+    return jnp.mean(networks.raw_log_prob(networks.env_action_to_raw(act), mean, log_std))
 
 
 def frames_from_dataset(dataset) -> DemoFrames:

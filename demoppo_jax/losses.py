@@ -6,7 +6,8 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from demoppo_jax.lfd import DpBatch
+from demoppo_jax.config import TERMS
+from demoppo_jax.lfd import DpBatch, select_mode
 
 
 @struct.dataclass
@@ -22,6 +23,23 @@ def _lfd_from_logp(dp: DpBatch, logp: jax.Array) -> tuple[jax.Array, jax.Array]:
     n = jnp.maximum(jnp.sum(dp.mask), 1.0)
     term = -jnp.sum(dp.mask * dp.advantage * logp) / n
     return term, jnp.sum(dp.mask * logp) / n
+
+
+def dp_term(dp: DpBatch, logp: jax.Array, form, clip_eps) -> tuple[jax.Array, jax.Array]:
+    """The D_p term of the policy loss in form ``form`` (``lfd.term``; name or traced index).
+
+    unclipped: eq. 5, -(1/|D_p|) sum A log pi(a|s). clipped: PPO's clipped surrogate on D_p,
+    -(1/|D_p|) sum min(r A, clip(r, 1 -+ eps) A), r = pi(a|s) / pi_old(a|s); its gradient at
+    r = 1 equals eq. 5's. separate: 0 here (its own steps follow PPO's, ``Trainer._sgd``).
+    Returns (term, mean log-prob over the selected frames).
+    """
+    term, mean_logp = _lfd_from_logp(dp, logp)
+    terms = {"unclipped": term, "separate": jnp.zeros_like(term)}
+    if dp.log_prob is not None:
+        r = jnp.exp(logp - dp.log_prob)
+        surr = jnp.minimum(r * dp.advantage, jnp.clip(r, 1 - clip_eps, 1 + clip_eps) * dp.advantage)
+        terms["clipped"] = -jnp.sum(dp.mask * surr) / jnp.maximum(jnp.sum(dp.mask), 1.0)
+    return select_mode(form, TERMS, terms), mean_logp
 
 
 def lfd_term(policy_params, normalizer, dp: DpBatch, networks) -> tuple[jax.Array, jax.Array]:
@@ -44,6 +62,7 @@ def policy_loss(
     clip_eps: float,
     entropy_coef: float,
     lfd_coef: float = 1.0,
+    lfd_form: str | jax.Array = "unclipped",
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Clipped-surrogate PPO loss on E, minus the entropy bonus, plus ``lfd_coef`` x eq. 5 term."""
     n = batch.obs.shape[0]
@@ -74,7 +93,7 @@ def policy_loss(
         "train/clip_frac": jnp.mean((jnp.abs(ratio - 1.0) > clip_eps).astype(jnp.float32)),
     }
     if dp is not None:
-        term, dp_logp = _lfd_from_logp(dp, dp_logp_frames)
+        term, dp_logp = dp_term(dp, dp_logp_frames, lfd_form, clip_eps)
         loss = loss + lfd_coef * term
         metrics["lfd/loss"] = term
         metrics["lfd/dp_logprob"] = dp_logp

@@ -22,7 +22,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 import envs as envs_registry
 from demoppo_jax import acting, lfd, losses
-from demoppo_jax.config import TrainConfig
+from demoppo_jax.config import CATEGORICAL, TrainConfig
 from demoppo_jax.gae import compute_gae
 from demoppo_jax.networks import make_networks
 
@@ -40,6 +40,9 @@ class TrainingState:
     key: jax.Array
     epoch: jax.Array  # int32 epochs completed
     lfd_ratio: jax.Array  # [] this run's base demonstration ratio (vmappable sweep axis)
+    # this run's other swept settings {"lfd.coef": [], ...} (categorical ones as an index)
+    hparams: dict = struct.field(default_factory=dict)
+    dp_opt_state: Any = None  # Adam state of the lfd.term=separate D_p steps (else None)
 
 
 def _flat(x: jax.Array) -> jax.Array:
@@ -56,8 +59,9 @@ def _finite(tree) -> jax.Array:
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
-def _optimizer(lr: float, max_grad_norm: float):
-    tx = optax.adam(lr)
+def _optimizer(lr: float | jax.Array, max_grad_norm: float):
+    # a traced (swept) step size enters as a constant schedule: same arithmetic as a float
+    tx = optax.adam(lr if isinstance(lr, float) else (lambda _: lr))
     return optax.chain(optax.clip_by_global_norm(max_grad_norm), tx) if max_grad_norm > 0 else tx
 
 
@@ -73,11 +77,16 @@ class Trainer:
     mesh: Mesh | None
 
     # ----- pure, single-run functions ---------------------------------------------------
-    def init(self, key: jax.Array, lfd_ratio: float | jax.Array | None = None) -> TrainingState:
+    def init(
+        self, key: jax.Array, lfd_ratio: float | jax.Array | None = None, hparams=None
+    ) -> TrainingState:
+        """One run's state; ``hparams``: its swept settings (default: grid point 0's)."""
         cfg = self.config.ppo
         key, k_net, k_env = jax.random.split(key, 3)
         pp, vp = self.networks.init(k_net)
-        ptx, vtx = self._optimizers()
+        if hparams is None:
+            hparams = {k: v[0] for k, v in self.run_hparams().items()}
+        ptx, vtx = self._optimizers(hparams)
         env_state = self.env.reset(jax.random.split(k_env, cfg.num_envs))
         ratio = self.config.lfd.ratio if lfd_ratio is None else lfd_ratio
         return TrainingState(
@@ -90,11 +99,28 @@ class Trainer:
             key=key,
             epoch=jnp.zeros((), jnp.int32),
             lfd_ratio=jnp.asarray(ratio, jnp.float32),
+            hparams=hparams,
+            dp_opt_state=ptx.init(pp) if self._separate else None,
         )
 
-    def _optimizers(self):
+    @property
+    def _separate(self) -> bool:
+        """Static: do some runs take separate D_p steps (lfd.term=separate with demos)?"""
+        return self.demos is not None and "separate" in self.values_of("lfd.term")
+
+    def _optimizers(self, hp):
         c = self.config.ppo
-        return _optimizer(c.policy_lr, c.max_grad_norm), _optimizer(c.value_lr, c.max_grad_norm)
+        p_lr, v_lr = lfd.knob(c, hp, "ppo.policy_lr"), lfd.knob(c, hp, "ppo.value_lr")
+        return _optimizer(p_lr, c.max_grad_norm), _optimizer(v_lr, c.max_grad_norm)
+
+    def _knob(self, ts: TrainingState, key: str):
+        """Setting ``key`` of this run: traced when swept, else the config's static value."""
+        return lfd.knob(getattr(self.config, key.split(".")[0]), ts.hparams, key)
+
+    def values_of(self, key: str) -> set:
+        """Static: the values setting ``key`` takes over the runs."""
+        group, name = key.split(".")
+        return {getattr(getattr(self.config.at(g), group), name) for g in self.config.grid}
 
     def epoch(self, ts: TrainingState, demos: lfd.DemoFrames | None = None):
         """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars)."""
@@ -110,9 +136,15 @@ class Trainer:
 
         # SGD: update_epochs passes x num_minibatches steps, policy steps masked after KL stop
         with jax.named_scope("sgd"):
-            (pp, vp, popt, vopt, stopped), sgd_metrics = self._sgd(ts, normalizer, batch, dp, k_sgd)
+            (pp, vp, popt, vopt, stopped, dpopt), sgd_metrics = self._sgd(
+                ts, normalizer, batch, dp, k_sgd
+            )
 
         # METRICS
+        if demos is not None:
+            metrics["lfd/holdout_logprob"] = lfd.holdout_logprob(
+                self.config.lfd, self.networks, pp, normalizer, demos, ts.hparams
+            )
         n_done = jnp.sum(traj.done)
         metrics.update({k: jnp.mean(v) for k, v in sgd_metrics.items() if k != "train/updated"})
         metrics.update(
@@ -143,6 +175,7 @@ class Trainer:
             value_params=vp,
             policy_opt_state=popt,
             value_opt_state=vopt,
+            dp_opt_state=dpopt,
             normalizer=normalizer,
             env_state=env_state,
             key=key,
@@ -169,10 +202,11 @@ class Trainer:
         logp_old = net.raw_log_prob(traj.raw_action, mean, log_std)
         values = net.value_apply(ts.value_params, normalizer, traj.obs)
         next_values = net.value_apply(ts.value_params, normalizer, traj.next_obs)
-        rewards = traj.reward * cfg.reward_scaling
+        rewards = traj.reward * self._knob(ts, "ppo.reward_scaling")
         adv, target = compute_gae(
-            rewards, values, next_values, traj.termination, traj.done, cfg.gamma, cfg.gae_lambda
-        )
+            rewards, values, next_values, traj.termination, traj.done,
+            self._knob(ts, "ppo.gamma"), self._knob(ts, "ppo.gae_lambda"),
+        )  # fmt: skip
         if cfg.normalize_advantages:
             adv = (adv - jnp.mean(adv)) / (jnp.std(adv) + 1e-8)
         batch = losses.PPOBatch(
@@ -189,26 +223,38 @@ class Trainer:
         """K-means over E and D_p selection: (DpBatch or None, LfD metrics)."""
         if demos is None:
             return None, {}
-        cfg = self.config.ppo
-        ratio = lfd.scheduled_ratio(self.config.lfd, ts.lfd_ratio, ts.epoch)
-        td = aux["rewards"] + cfg.gamma * (1.0 - traj.termination) * aux["next_values"]
+        ratio = lfd.scheduled_ratio(self.config.lfd, ts.lfd_ratio, ts.epoch, ts.hparams)
+        gamma = self._knob(ts, "ppo.gamma")
+        td = aux["rewards"] + gamma * (1.0 - traj.termination) * aux["next_values"]
         td = td - aux["values"]
-        return lfd.build_dp_batch(
+        dp, metrics = lfd.build_dp_batch(
             key, self.config.lfd, self.networks, ts.value_params, normalizer, batch.obs,
             _flat(traj.action), demos, self.dp_capacity, ratio, jnp.mean(td), jnp.std(td) + 1e-8,
-            cfg.gamma, cfg.reward_scaling,
+            gamma, self._knob(ts, "ppo.reward_scaling"), ts.hparams,
         )  # fmt: skip
+        if "clipped" in self.values_of("lfd.term"):  # pi_old's likelihood of the demo actions
+            mean, log_std = self.networks.dist_params(ts.policy_params, normalizer, dp.obs)
+            dp = dp.replace(log_prob=self.networks.raw_log_prob(dp.raw_action, mean, log_std))
+        return dp, metrics
 
     def _sgd(self, ts: TrainingState, normalizer, batch: losses.PPOBatch, dp, key):
         cfg, net = self.config.ppo, self.networks
-        ptx, vtx = self._optimizers()
+        ptx, vtx = self._optimizers(ts.hparams)
         n_mb = cfg.num_minibatches
+        clip_eps, form = self._knob(ts, "ppo.clip_eps"), self._knob(ts, "lfd.term")
+        lfd_coef = self._knob(ts, "lfd.coef")
         p_loss = functools.partial(
-            losses.policy_loss, networks=net, clip_eps=cfg.clip_eps,
-            entropy_coef=cfg.entropy_coef, lfd_coef=self.config.lfd.coef,
+            losses.policy_loss, networks=net, clip_eps=clip_eps,
+            entropy_coef=self._knob(ts, "ppo.entropy_coef"), lfd_coef=lfd_coef, lfd_form=form,
         )  # fmt: skip
         v_loss = functools.partial(losses.value_loss, networks=net)
-        kl_limit = 1.5 * cfg.target_kl
+        # static: without early stopping in any run no masking work is traced
+        kl_stop = max(self.values_of("ppo.target_kl")) > 0
+        target_kl = self._knob(ts, "ppo.target_kl")
+        kl_limit = jnp.where(target_kl > 0, 1.5 * target_kl, jnp.inf) if kl_stop else None
+
+        def masked(stop_now, old, new):
+            return jax.tree.map(lambda o, n: jnp.where(stop_now, o, n), old, new)
 
         def minibatch_step(carry, data):
             pp, vp, popt, vopt, stopped = carry
@@ -218,14 +264,9 @@ class Trainer:
             with jax.named_scope("policy_adam"):
                 upd, new_popt = ptx.update(pg, popt, pp)
                 new_pp = optax.apply_updates(pp, upd)
-            if cfg.target_kl > 0:  # static: without early stopping no masking work is traced
+            if kl_stop:
                 stopped = stopped | (pm["train/approx_kl"] > kl_limit)
-                stop_now = stopped
-
-                def keep(old, new):
-                    return jax.tree.map(lambda o, n: jnp.where(stop_now, o, n), old, new)
-
-                new_pp, new_popt = keep(pp, new_pp), keep(popt, new_popt)
+                new_pp, new_popt = masked(stopped, (pp, popt), (new_pp, new_popt))
             pp, popt = new_pp, new_popt
             with jax.named_scope("value_grad"):
                 (_, vm), vg = jax.value_and_grad(v_loss, has_aux=True)(vp, normalizer, mb)
@@ -249,8 +290,57 @@ class Trainer:
 
         carry = (ts.policy_params, ts.value_params, ts.policy_opt_state, ts.value_opt_state,
                  jnp.array(False))  # fmt: skip
-        carry, metrics = jax.lax.scan(one_pass, carry, jax.random.split(key, cfg.update_epochs))
-        return carry, jax.tree.map(lambda x: x.reshape(-1), metrics)
+        keys = jax.random.split(key, cfg.update_epochs)
+        carry, metrics = jax.lax.scan(one_pass, carry, keys)
+        metrics = jax.tree.map(lambda x: x.reshape(-1), metrics)
+        dpopt = ts.dp_opt_state
+        if dp is not None and self._separate:
+            pp, vp, popt, vopt, stopped = carry
+            with jax.named_scope("dp_separate"):
+                pp, dpopt, n_upd = self._separate_dp_steps(
+                    pp, dpopt, ptx, normalizer, batch, dp, keys, split, lfd_coef,
+                    kl_limit, form,
+                )  # fmt: skip
+            carry = (pp, vp, popt, vopt, stopped)
+            metrics["lfd/separate_updates"] = n_upd
+        return carry + (dpopt,), metrics
+
+    def _separate_dp_steps(self, pp, popt, ptx, normalizer, batch, dp, keys, split, coef,
+                           kl_limit, form):  # fmt: skip
+        """``lfd.term=separate``: after PPO's updates, as many D_p-only steps (eq. 5 term) with
+        an Adam state and a KL budget of their own (KL on E from the post-PPO policy). A step
+        with no selected frame, and runs of another form (a swept ``lfd.term``), change
+        nothing (no Adam momentum step without a D_p gradient)."""
+        net = self.networks
+        mean, log_std = net.dist_params(pp, normalizer, batch.obs)
+        logp_ref = net.raw_log_prob(batch.raw_action, mean, log_std)
+        on = True if isinstance(form, str) else form == CATEGORICAL["lfd.term"].index("separate")
+
+        def loss(p, dp_mb):
+            m, s = net.dist_params(p, normalizer, dp_mb.obs)
+            term, _ = losses.dp_term(dp_mb, net.raw_log_prob(dp_mb.raw_action, m, s),
+                                     "unclipped", 0.0)  # fmt: skip
+            return coef * term
+
+        def step(carry, dp_mb):
+            p, o, stopped = carry
+            if kl_limit is not None:
+                m, s = net.dist_params(p, normalizer, batch.obs)
+                log_ratio = net.raw_log_prob(batch.raw_action, m, s) - logp_ref
+                kl = jnp.mean(jnp.exp(log_ratio) - 1.0 - log_ratio)
+                stopped = stopped | (kl > kl_limit)
+            g = jax.grad(loss)(p, dp_mb)
+            upd, new_o = ptx.update(g, o, p)
+            new_p = optax.apply_updates(p, upd)
+            keep = stopped | jnp.logical_not(on) | (jnp.sum(dp_mb.mask) == 0)
+            new_p, new_o = jax.tree.map(lambda a, b: jnp.where(keep, a, b), (p, o), (new_p, new_o))
+            return (new_p, new_o, stopped), 1.0 - keep.astype(jnp.float32)
+
+        def one_pass(carry, k):
+            return jax.lax.scan(step, carry, split(dp, jax.random.fold_in(k, 1)))
+
+        (pp, popt, _), upd = jax.lax.scan(one_pass, (pp, popt, jnp.array(False)), keys)
+        return pp, popt, jnp.sum(upd)
 
     def _constrain_envs(self, env_state):
         if self.mesh is None:
@@ -262,9 +352,9 @@ class Trainer:
         """``num_epochs`` epochs of one run in a lax.scan; metrics stacked [num_epochs]."""
         return jax.lax.scan(lambda s, _: self.epoch(s, demos), ts, None, length=num_epochs)
 
-    def train(self, key: jax.Array, lfd_ratio: float | jax.Array | None = None):
+    def train(self, key: jax.Array, lfd_ratio: float | jax.Array | None = None, hparams=None):
         """Pure full training of one run: ``jax.jit(jax.vmap(trainer.train))(keys)`` works."""
-        ts = self.init(key, lfd_ratio)
+        ts = self.init(key, lfd_ratio, hparams)
         return self.run_epochs(ts, self.demos, self.config.num_epochs)
 
     def evaluate_one(self, policy_params, normalizer, key):
@@ -275,21 +365,38 @@ class Trainer:
 
     # ----- batched, jitted entry points (runs axis first) -------------------------------
     def run_keys(self) -> jax.Array:
-        """Per-run PRNG keys: run (seed i, ratio j) uses PRNGKey(seed + i)."""
-        seeds = np.repeat(np.arange(self.config.seeds) + self.config.seed, len(self.config.ratios))
+        """Per-run PRNG keys: run (seed i, grid point j) uses PRNGKey(seed + i)."""
+        seeds = np.repeat(np.arange(self.config.seeds) + self.config.seed, len(self.config.grid))
         return jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])
 
     def run_ratios(self) -> jax.Array:
         return jnp.asarray(np.tile(np.asarray(self.config.ratios, np.float32), self.config.seeds))
 
+    def run_hparams(self) -> dict[str, jax.Array]:
+        """Per-run swept settings other than the ratio: {key: [R]} (categorical: an index)."""
+        out = {}
+        for key, _ in self.config.swept:
+            if key == "lfd.ratio":
+                continue
+            vals = [g[key] for g in self.config.grid]
+            if key in CATEGORICAL:
+                vals = np.asarray([CATEGORICAL[key].index(v) for v in vals], np.int32)
+            elif key == "lfd.stop_epoch":
+                vals = np.asarray(vals, np.int32)
+            else:
+                vals = np.asarray(vals, np.float32)
+            out[key] = jnp.asarray(np.tile(vals, self.config.seeds))
+        return out
+
     @functools.cached_property
     def init_runs(self):
-        """jit: (keys [R], ratios [R]) -> batched state. Runs are initialised with ``lax.map``
-        (sequentially): a vmapped orthogonal initialiser batches LAPACK QR, which deadlocks
-        jaxlib 0.10's CPU runtime for >= 6 runs on 2 cores."""
+        """jit: (keys [R], ratios [R][, hparams {key: [R]}]) -> batched state. Runs are
+        initialised with ``lax.map`` (sequentially): a vmapped orthogonal initialiser batches
+        LAPACK QR, which deadlocks jaxlib 0.10's CPU runtime for >= 6 runs on 2 cores."""
 
-        def fn(keys, ratios):
-            return jax.lax.map(lambda kr: self.init(*kr), (keys, ratios))
+        def fn(keys, ratios, hparams=None):
+            hparams = self.run_hparams() if hparams is None else hparams
+            return jax.lax.map(lambda a: self.init(*a), (keys, ratios, hparams))
 
         return jax.jit(fn, out_shardings=self._state_shardings(fn))
 
@@ -307,7 +414,9 @@ class Trainer:
         fn = jax.vmap(lambda ts, d: self.run_epochs(ts, d, n), in_axes=(0, None))
         if self.mesh is None:
             return jax.jit(fn, donate_argnums=0)
-        abstract = jax.eval_shape(jax.vmap(self.init), self.run_keys(), self.run_ratios())
+        abstract = jax.eval_shape(
+            jax.vmap(self.init), self.run_keys(), self.run_ratios(), self.run_hparams()
+        )
         shard = self.state_shardings(abstract)
         rep = NamedSharding(self.mesh, PartitionSpec())
         return jax.jit(fn, in_shardings=(shard, rep), out_shardings=(shard, rep), donate_argnums=0)

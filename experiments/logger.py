@@ -33,10 +33,14 @@ class RunLogger:
         steps_per_epoch: int,
         tensorboard: bool = True,
         resume_epoch: int | None = None,
+        values: list[dict] | None = None,
     ):
+        """``values``: each run's other swept settings ({"lfd.coef": 0.1}), one CSV column each."""
         self.run_dir = Path(run_dir)
         self.csv_path = self.run_dir / "metrics.csv"
         self.seeds, self.ratios, self.steps_per_epoch = seeds, ratios, steps_per_epoch
+        self.values = values or [{} for _ in seeds]
+        self.fixed = BASE_COLUMNS + list(self.values[0])  # columns that are not metrics
         self.columns: list[str] | None = None
         self.rows: list[dict] = []
         if resume_epoch is not None and self.csv_path.exists():
@@ -76,13 +80,14 @@ class RunLogger:
                     "run": r,
                     "seed": self.seeds[r],
                     "lfd_ratio": self.ratios[r],
+                    **self.values[r],
                 }
                 row.update({k: float(v[r, e]) for k, v in res.metrics.items()})
                 if e == n_ep - 1:
                     row.update({k: float(v[r]) for k, v in res.eval_metrics.items()})
                 new_rows.append(row)
-        keys = sorted({k for row in new_rows for k in row} - set(BASE_COLUMNS))
-        columns = BASE_COLUMNS + keys
+        keys = sorted({k for row in new_rows for k in row} - set(self.fixed))
+        columns = self.fixed + keys
         if self.columns is None or set(columns) - set(self.columns):
             self.columns = list(dict.fromkeys((self.columns or []) + columns))
             self.rows.extend(new_rows)
@@ -97,7 +102,7 @@ class RunLogger:
             for row in new_rows:
                 w = self._tb[row["run"]]
                 for k, v in row.items():
-                    if k not in BASE_COLUMNS and isinstance(v, float) and math.isfinite(v):
+                    if k not in self.fixed and isinstance(v, float) and math.isfinite(v):
                         w.add_scalar(k, v, row["env_steps"])
             for w in self._tb:
                 w.flush()
@@ -129,6 +134,7 @@ class RunLogger:
                 if pts:
                     x, y = np.asarray(pts).T
                     label = f"{key.split('/')[0]} seed {self.seeds[r]} ratio {self.ratios[r]:g}"
+                    label += "".join(f" {k}={v}" for k, v in self.values[r].items())
                     ax.plot(x, y, style, label=label)
         ax.set_xlabel("env steps")
         ax.set_ylabel("episode return")

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import gzip
 import io
 import json
@@ -33,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from demoppo_jax.config import flatten
+from demoppo_jax.config import LfDConfig, flatten
 
 LEVELS = (85, 70, 50, 20)
 # The paper's Table 1: DemoPPO's / PPO's env steps to reach x % of PPO's maximum reward.
@@ -50,6 +51,7 @@ FREE_KEYS = (
     "seed",
     "seeds",
     "lfd_sweep",
+    "sweep.",  # a sweep's per-run values come from metrics.csv (Run.config)
     "lfd.",
     "logging.",
     "resume",
@@ -134,6 +136,8 @@ def load_runs(run_dir: Path) -> list[Run]:
         raise ReportError(f"{cfg_path}: not valid YAML ({e})") from None
     if "env.name" not in config:
         raise ReportError(f"{cfg_path}: no env.name (not a run config)")
+    # swept settings (sweep.<key>: [values]): each run's value is its `<key>` column
+    swept = [k[len("sweep.") :] for k, v in config.items() if k.startswith("sweep.") and v]
     opener = gzip.open if csv_path.suffix == ".gz" else open
     try:
         with opener(csv_path, "rt", newline="") as f:
@@ -143,7 +147,7 @@ def load_runs(run_dir: Path) -> list[Run]:
     reader = csv.DictReader(io.StringIO(text))
     header = reader.fieldnames or []
     need = ["epoch", "env_steps", "run", "seed", "lfd_ratio"]
-    missing = [c for c in need if c not in header]
+    missing = [c for c in need + [k for k in swept if k != "lfd.ratio"] if c not in header]
     if missing:
         raise ReportError(
             f"{csv_path}: no column(s) {missing} (not a metrics.csv of experiments.run)"
@@ -180,14 +184,19 @@ def load_runs(run_dir: Path) -> list[Run]:
                 f"{csv_path}: run {r} has epochs {epochs[0]}..{epochs[-1]} ({len(epochs)} rows), "
                 f"run {min(by_run)} {epochs0[0]}..{epochs0[-1]} ({len(epochs0)}): half-written?"
             )
-        cols = {c: np.array([_float(t[2][c]) for t in rr]) for c in header if c not in need}
+        cols = {
+            c: np.array([_float(t[2][c]) for t in rr])
+            for c in header
+            if c not in need and c not in swept
+        }
+        values = {k: yaml.safe_load(rr[0][2][k]) for k in swept if k != "lfd.ratio"}
         runs.append(
             Run(
                 source=str(run_dir),
                 index=r,
                 seed=int(rr[0][2]["seed"]),
                 ratio=float(rr[0][2]["lfd_ratio"]),
-                config=config,
+                config={**config, **values},
                 epochs=epochs,
                 steps=np.array([t[1] for t in rr]),
                 columns=cols,
@@ -227,7 +236,12 @@ def _method_key(run: Run) -> tuple:
     lfd = {k[4:]: v for k, v in run.config.items() if k.startswith("lfd.") and k != "lfd.ratio"}
     if lfd.get("demos"):
         lfd["demos"] = Path(str(lfd["demos"])).name
+    # a swept value read from the CSV as 1 is the float setting 1.0
+    lfd = {k: float(v) if type(v) is int and k in _FLOAT_LFD else v for k, v in lfd.items()}
     return ("DemoPPO", run.ratio, tuple(sorted((k, json.dumps(v)) for k, v in lfd.items())))
+
+
+_FLOAT_LFD = {f.name for f in dataclasses.fields(LfDConfig) if str(f.type).startswith("float")}
 
 
 def _differing(methods: list[Method]) -> set[str]:
@@ -278,6 +292,8 @@ def group(runs: list[Run], metric: str, max_steps: int | None) -> dict[str, list
             key = _method_key(r)
             methods.setdefault(key, Method(env, key)).runs.append(r)
         for m in methods.values():
+            if m.is_ppo:  # ratio 0 in a sweep: the other swept LfD settings are inert
+                m.runs = _one_per_seed(m.runs)
             seeds = [r.seed for r in m.runs]
             dup = sorted({s for s in seeds if seeds.count(s) > 1})
             if dup:
@@ -296,6 +312,17 @@ def group(runs: list[Run], metric: str, max_steps: int | None) -> dict[str, list
             raise ReportError(f"{env}: only PPO runs; no DemoPPO (lfd_ratio > 0) to compare")
         out[env] = ms
     _label(out)
+    return out
+
+
+def _one_per_seed(runs: list[Run]) -> list[Run]:
+    """PPO runs: the first run of each (directory, seed); a sweep over LfD settings that includes
+    ratio 0 trains copies of PPO that differ only in settings PPO does not read."""
+    seen, out = set(), []
+    for r in runs:
+        if (r.source, r.seed) not in seen:
+            seen.add((r.source, r.seed))
+            out.append(r)
     return out
 
 
@@ -777,6 +804,142 @@ def write_diagnostics(out: Path, groups: dict, opts) -> str:
     )
 
 
+def _settings(comps: list[Comparison]) -> list[str]:
+    """The LfD settings (and the ratio) in which one env's DemoPPO methods differ."""
+    keys = sorted(_differing([c.demo for c in comps]) - {"demos"})
+    return (["ratio"] if len({c.demo.ratio for c in comps}) > 1 else []) + keys
+
+
+def _setting(m: Method, key: str):
+    return m.ratio if key == "ratio" else json.loads(dict(m.key[2]).get(key, "null"))
+
+
+def _last_mean(m: Method, col: str) -> float:
+    """Mean over seeds of each seed's mean over its last 10 % of epochs (NaN if absent)."""
+    if any(col not in r.columns for r in m.runs):
+        return math.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        v = [r.columns[col][-max(1, math.ceil(0.1 * len(r.epochs))) :] for r in m.runs]
+        return float(np.nanmean(np.concatenate(v)))
+
+
+def write_sensitivity(out: Path, comps: list[Comparison], opts) -> tuple[str, list[Path]]:
+    """Per env with >= 2 DemoPPO methods: one row per method (its differing settings, Table 1's
+    50 % and 20 % ratios, final return and AUC vs PPO, the guidance diagnostics), best first;
+    and ``sensitivity_<env>.png``: the 50 % ratio against each differing setting."""
+    by_env: dict[str, list[Comparison]] = {}
+    for c in comps:
+        by_env.setdefault(c.env, []).append(c)
+    by_env = {e: cs for e, cs in by_env.items() if len(cs) >= 2}
+    if not by_env:
+        return "", []
+    i50, i20 = LEVELS.index(50), LEVELS.index(20)
+    lines = [
+        "# Sensitivity: every DemoPPO setting against PPO",
+        "",
+        "Per env, one row per DemoPPO method, sorted by the 50 % ratio of Table 1 (steps to 50 % "
+        "of PPO's maximum mean return, DemoPPO / PPO; 95 % bootstrap interval), then by the AUC "
+        "ratio. Final: mean return over the last 10 % of epochs, DemoPPO / PPO. KL-stop, D_p "
+        "share: means over the run; held-out log-lik.: the policy's mean log-likelihood of demo "
+        "frames never sampled for D_p, over the last 10 % of epochs (first epoch in brackets).",
+        "",
+    ]
+    header = ["env", "settings", "ratio50", "ci50_low", "ci50_high", "ratio20", "ci20_low",
+              "ci20_high", "final", "final_ppo", "auc_ratio", "auc_ci_low", "auc_ci_high",
+              "kl_stopped", "ppo_kl_stopped", "loss_share", "holdout_logprob",
+              "holdout_logprob_first"]  # fmt: skip
+    rows_csv, paths = [], []
+    for env, cs in by_env.items():
+        keys = _settings(cs)
+        ppo = cs[0].ppo
+        f_ppo = float(final_returns(ppo, opts.metric).mean())
+
+        def order(c):
+            r = c.steps[i50, 2]
+            return (math.isnan(r), r, -c.auc_ratio)
+
+        cs = sorted(cs, key=order)
+        lines += [
+            f"## {env} (PPO: final {f_ppo:.1f}, KL-stop "
+            f"{_g(_last_mean(ppo, 'train/kl_stopped'))} over the last 10 %)",
+            "",
+            "| " + " | ".join(keys) + " | 50 % ratio [CI] | 20 % ratio [CI] | final / PPO | "
+            "AUC ratio [CI] | KL-stop | D_p share | held-out log-lik. |",
+            "|" + "---|" * (len(keys) + 7),
+        ]
+        for c in cs:
+            m = c.demo
+            f = float(final_returns(m, opts.metric).mean())
+            kl = _mean_col(m, "train/kl_stopped")
+            share = _mean_col(m, "lfd/loss_share")
+            ho = _last_mean(m, "lfd/holdout_logprob")
+            ho0 = _first_mean(m, "lfd/holdout_logprob")
+            vals = [_setting(m, k) for k in keys]
+            cells = [str(v) for v in vals] + [
+                f"{_g(c.steps[i50, 2])} [{_g(c.ci[i50, 0])}, {_g(c.ci[i50, 1])}]",
+                f"{_g(c.steps[i20, 2])} [{_g(c.ci[i20, 0])}, {_g(c.ci[i20, 1])}]",
+                _g(f / f_ppo) if f_ppo else "n/a",
+                f"{_g(c.auc_ratio)} [{_g(c.auc_ci[0])}, {_g(c.auc_ci[1])}]",
+                _g(kl), _g(share), f"{_g(ho)} ({_g(ho0)})",
+            ]  # fmt: skip
+            lines.append("| " + " | ".join(cells) + " |")
+            rows_csv.append([
+                env, "; ".join(f"{k}={v}" for k, v in zip(keys, vals)), c.steps[i50, 2],
+                c.ci[i50, 0], c.ci[i50, 1], c.steps[i20, 2], c.ci[i20, 0], c.ci[i20, 1], f,
+                f_ppo, c.auc_ratio, c.auc_ci[0], c.auc_ci[1], kl,
+                _mean_col(ppo, "train/kl_stopped"), share, ho, ho0,
+            ])  # fmt: skip
+        lines.append("")
+        if opts.plots and keys:
+            paths.append(_plot_sensitivity(out, env, cs, keys, i50))
+    return _write(out, "sensitivity", lines, header, rows_csv), paths
+
+
+def _first_mean(m: Method, col: str) -> float:
+    if any(col not in r.columns for r in m.runs):
+        return math.nan
+    return float(np.mean([r.columns[col][0] for r in m.runs]))
+
+
+def _mean_col(m: Method, col: str) -> float:
+    if any(col not in r.columns for r in m.runs):
+        return math.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return float(np.nanmean([r.columns[col] for r in m.runs]))
+
+
+def _plot_sensitivity(out: Path, env: str, cs: list[Comparison], keys: list[str], i: int) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.4), squeeze=False)
+    for ax, key in zip(axes[0], keys):
+        values = sorted({json.dumps(_setting(c.demo, key)) for c in cs})
+        for j, c in enumerate(cs):
+            x = values.index(json.dumps(_setting(c.demo, key))) + 0.5 * (j / len(cs) - 0.5)
+            r, (lo, hi) = c.steps[i, 2], c.ci[i]
+            if not math.isfinite(r):
+                continue
+            lo, hi = (r if not math.isfinite(v) else v for v in (lo, hi))
+            ax.errorbar(x, r, yerr=[[r - lo], [max(hi - r, 0)]], fmt="o", ms=3, lw=0.8,
+                        color="C0" if j else "C3")  # fmt: skip
+        ax.axhline(1.0, color="k", lw=0.8, ls=":")
+        ax.set_xticks(range(len(values)), [json.loads(v) for v in values], fontsize=8)
+        ax.set_xlabel(key)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel(f"steps to {LEVELS[i]} % of PPO max / PPO's")
+    fig.suptitle(f"{env}: every DemoPPO method (red: best), 95 % bootstrap intervals", fontsize=9)
+    fig.tight_layout()
+    p = out / f"sensitivity_{env}.png"
+    fig.savefig(p, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    return p
+
+
 def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
     import matplotlib
 
@@ -869,7 +1032,9 @@ def report(
         raise ReportError(f"--max-steps {max_steps}: must be >= 1")
     if resamples < 100:
         raise ReportError(f"--resamples {resamples}: must be >= 100")
-    opts = argparse.Namespace(metric=metric, smooth=window, resamples=resamples, seed=seed)
+    opts = argparse.Namespace(
+        metric=metric, smooth=window, resamples=resamples, seed=seed, plots=plots
+    )
     runs = [r for d in find_run_dirs(paths) for r in load_runs(d)]
     if envs:
         other = sorted(
@@ -890,8 +1055,11 @@ def report(
         "final": write_final(out, groups, curves, comps, opts),
         "diagnostics": write_diagnostics(out, groups, opts),
     }
+    sens, sens_figs = write_sensitivity(out, comps, opts)
+    if sens:
+        res["sensitivity"] = sens
     if plots:
-        res["figures"] = plot(out, curves, comps, opts)
+        res["figures"] = plot(out, curves, comps, opts) + sens_figs
     return res
 
 

@@ -239,11 +239,14 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
 
     from experiments.logger import RunLogger
 
-    seeds = [config.seed + i for i in range(config.seeds) for _ in config.ratios]
-    ratios = [r for _ in range(config.seeds) for r in config.ratios]
+    runs = range(config.num_runs)
+    seeds = [config.seed + r // len(config.grid) for r in runs]
+    ratios = [config.ratios[r % len(config.grid)] for r in runs]
+    values = [{k: v for k, v in config.run_values(r).items() if k != "lfd.ratio"} for r in runs]
     logger = RunLogger(
-        run_dir, seeds, ratios, config.steps_per_epoch, cfg.logging.tensorboard, resume_epoch
-    )
+        run_dir, seeds, ratios, config.steps_per_epoch, cfg.logging.tensorboard, resume_epoch,
+        values,
+    )  # fmt: skip
     saver = ckpt.Checkpointer(run_dir, keep=cfg.logging.keep_checkpoints)
     n_chunks = config.num_epochs // config.chunk_epochs
     total_steps = config.num_epochs * config.steps_per_epoch

@@ -16,6 +16,29 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from demoppo_jax.config import LfDConfig, PPOConfig, TrainConfig
 
 
+def _sweep_schema(name: str, config_cls) -> type:
+    """``sweep.<group>``: a list-or-null per setting of the group (null = not swept). Every
+    setting is accepted here so that ``TrainConfig.validate`` can refuse an unsweepable one
+    with the reason and the list of sweepable ones."""
+    fields = [
+        (f.name, list[Any] | None, field(default=None)) for f in dataclasses.fields(config_cls)
+    ]
+    return dataclasses.make_dataclass(name, fields)
+
+
+LfDSweepSchema = _sweep_schema("LfDSweepSchema", LfDConfig)
+PPOSweepSchema = _sweep_schema("PPOSweepSchema", PPOConfig)
+
+
+@dataclass
+class SweepSchema:
+    """``sweep.lfd.coef='[0.1,1]' sweep.ppo.policy_lr='[1e-4,3e-4]'``: the grid of the listed
+    values (first listed setting varies slowest) x seeds trains as one vmapped program."""
+
+    lfd: Any = field(default_factory=LfDSweepSchema)
+    ppo: Any = field(default_factory=PPOSweepSchema)
+
+
 @dataclass
 class EnvSchema:
     name: str = MISSING  # registered env (envs.names())
@@ -59,17 +82,19 @@ class LfDSchema:
     num_clusters: int = 8
     num_action_clusters: int | None = None
     threshold_mode: str = "quantile"
-    threshold: float = 0.9
+    threshold: float = 1.0
     kmeans_iters: int = 25
     kmeans_tol: float = 1e-4
     kmeans_init: str = "kmeans++"
     kmeans_max_points: int = 8192
-    stop_epoch: int = 100
+    stop_epoch: int = 1_000_000
     schedule: str = "constant"
     decay: float = 0.97
-    advantage: str = "td"
+    advantage: str = "constant"
     advantage_constant: float = 1.0
     coef: float = 1.0
+    term: str = "separate"
+    holdout: float = 0.02
     action_limit: float = 1.0
 
 
@@ -94,6 +119,7 @@ class RunSchema:
     seed: int = 0
     seeds: int = 1
     lfd_sweep: list[float] = field(default_factory=list)
+    sweep: SweepSchema = field(default_factory=SweepSchema)
     num_eval_envs: int = 4
     num_devices: int = 1
     resume: str | None = None  # run dir to continue
@@ -129,6 +155,12 @@ def to_train_config(cfg: DictConfig) -> TrainConfig:
         seed=c["seed"],
         seeds=c["seeds"],
         lfd_sweep=tuple(c["lfd_sweep"]),
+        sweep=tuple(
+            (f"{group}.{k}", tuple(v))
+            for group in ("lfd", "ppo")
+            for k, v in c["sweep"][group].items()
+            if v is not None
+        ),
         num_eval_envs=c["num_eval_envs"],
         num_devices=c["num_devices"],
         ppo=PPOConfig(**ppo),

@@ -125,6 +125,8 @@ BAD = [
     (["env.diverged_obs_limit=-1"], r"env.diverged_obs_limit must be a number > 0 or null"),
     (["ppo.obs_clip=0"], r"ppo.obs_clip must be > 0 or null"),
     (["lfd.action_limit=1.5"], r"lfd.action_limit must be in \(0, 1\], got 1.5"),
+    (["sweep.lfd.num_clusters=[4,8]"], r"sweep.lfd.num_clusters cannot be swept"),
+    (["sweep.ppo.gamma=[0.9,2]"], r"sweep.ppo.gamma value 2: ppo.gamma must be in \[0, 1\]"),
 ]
 
 
@@ -134,6 +136,25 @@ def test_bad_inputs_fail_before_writing(tmp_path, extra, match):
     with pytest.raises(UserError, match=match):
         _train(BASE + ["total_steps=64", f"logging.run_dir={d}"] + extra)
     assert not d.exists()
+
+
+def test_sweep_runs_as_one_program_and_logs_each_runs_values(tmp_path):
+    d = tmp_path / "sweep"
+    sweep = ["sweep.ppo.clip_eps=[0.1,0.3]", "sweep.ppo.entropy_coef=[0,0.01]"]
+    summary = _train(BASE + ["total_steps=64", "seeds=2", f"logging.run_dir={d}"] + sweep)
+    assert summary["exit_code"] == 0
+    rows = [r for r in _rows(d) if r["epoch"] == "1"]
+    got = [(r["run"], r["seed"], r["ppo.clip_eps"], r["ppo.entropy_coef"]) for r in rows]
+    assert got == [
+        ("0", "0", "0.1", "0"), ("1", "0", "0.1", "0.01"), ("2", "0", "0.3", "0"),
+        ("3", "0", "0.3", "0.01"), ("4", "1", "0.1", "0"), ("5", "1", "0.1", "0.01"),
+        ("6", "1", "0.3", "0"), ("7", "1", "0.3", "0.01"),
+    ]  # fmt: skip
+    with pytest.raises(UserError, match="sweep.ppo.clip_eps"):  # a sweep is not resume-mutable
+        _train(["resume=" + str(d), "sweep.ppo.clip_eps=[0.1,0.2]"])
+    assert _train(["resume=" + str(d), "total_steps=128"])["epochs"] == 4  # swept state restored
+    assert [r["ppo.clip_eps"] for r in _rows(d) if r["epoch"] == "4"] == ["0.1", "0.1", "0.3",
+                                                                         "0.3"] * 2  # fmt: skip
 
 
 def test_typo_and_wrong_type_fail_at_compose():

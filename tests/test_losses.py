@@ -315,3 +315,22 @@ def test_obs_clip_bounds_a_feature_that_was_constant():
         np.testing.assert_allclose(net.normalize(norm, obs), [[want, 0.5]], rtol=1e-3)
     with pytest.raises(ValueError, match="ppo.obs_clip must be > 0 or null"):
         PPOConfig(obs_clip=0.0).validate()
+
+
+def test_dp_term_forms_by_hand():
+    """lfd.term: unclipped = eq. 5; clipped = PPO's surrogate vs pi_old; separate = 0 here."""
+    # log pi on three D_p frames; pi_old chosen so r = [1.5, 0.5, 1.1]; A = [1, -2, 3]; frame 2
+    # is masked out. unclipped: -(1*lp0 - 2*lp1) / 2.
+    # clipped (eps 0.2): min(1.5*1, 1.2*1) = 1.2 and min(0.5*-2, 0.8*-2) = -1.6 -> -(1.2-1.6)/2
+    logp = jnp.array([-0.9, -1.4, -1.4])
+    dp = DpBatch(
+        obs=jnp.zeros((3, 1)), raw_action=jnp.zeros((3, 1)),
+        advantage=jnp.array([1.0, -2.0, 3.0]), mask=jnp.array([1.0, 1.0, 0.0]),
+        log_prob=logp - jnp.log(jnp.array([1.5, 0.5, 1.1])),
+    )  # fmt: skip
+    want = {"unclipped": -(-0.9 + 2.8) / 2, "clipped": 0.2, "separate": 0.0}
+    for i, (form, value) in enumerate(want.items()):
+        for mode in (form, jnp.int32(i)):  # static name and traced index agree
+            term, mean_logp = losses.dp_term(dp, logp, mode, 0.2)
+            np.testing.assert_allclose(term, value, rtol=1e-6, atol=1e-7, err_msg=form)
+            np.testing.assert_allclose(mean_logp, -1.15, rtol=1e-6)

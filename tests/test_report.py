@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import gzip
+import itertools
 import math
 from pathlib import Path
 
@@ -248,3 +249,85 @@ def test_committed_results_regenerate(tmp_path):
     # the Markdown names the run directories as given; the numbers are the same
     strip = lambda s: s.replace(str(res / "runs"), "experiments/results/table1/runs")  # noqa: E731
     assert strip((tmp_path / "table1.md").read_text()) == (res / "table1.md").read_text()
+
+
+def write_sweep_run(d: Path, grid: dict[str, list], curve_of, seeds=(0, 1, 2)) -> Path:
+    """A run directory of a ``sweep.*`` grid: each run's swept values are its CSV columns."""
+    d.mkdir(parents=True)
+    cfg = {
+        "env": {"name": "hopper", "episode_length": None},
+        "ppo": {"preset": "paper", "num_envs": 4},
+        "lfd": {"ratio": 0.2, "stop_epoch": 100, "threshold": 0.9, "demos": None, "coef": 1.0},
+        "seed": seeds[0], "seeds": len(seeds), "lfd_sweep": [], "epochs_per_chunk": 10,
+        "num_eval_envs": 4, "total_steps": EPOCHS * SPE,
+        "sweep": {"lfd": {"coef": None, "ratio": None, "term": None}, "ppo": {"gamma": None}},
+    }  # fmt: skip
+    for k, v in grid.items():
+        group, name = k.split(".")
+        cfg["sweep"][group][name] = v
+    (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    points = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())]
+    e = np.arange(1, EPOCHS + 1)
+    rows = []
+    for i, s in enumerate(seeds):
+        for j, p in enumerate(points):
+            y = curve_of(p)(e) + OFFSETS[i % len(OFFSETS)]
+            for k in range(EPOCHS):
+                ratio = p.get("lfd.ratio", 0.2)
+                vals = [v for key, v in p.items() if key != "lfd.ratio"]  # as experiments.run
+                rows.append([k + 1, (k + 1) * SPE, i * len(points) + j, s, ratio, *vals,
+                             y[k], 0.0])  # fmt: skip
+    with (d / "metrics.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["epoch", "env_steps", "run", "seed", "lfd_ratio",
+                    *[k for k in grid if k != "lfd.ratio"], "train/episode_return",
+                    "train/kl_stopped"])  # fmt: skip
+        w.writerows(sorted(rows, key=lambda r: (r[0], r[2])))
+    return d
+
+
+def test_sweep_values_come_from_the_csv_and_sensitivity_ranks_them(tmp_path):
+    ppo = write_run(tmp_path / "ppo", {0.0: ppo_curve})
+    sweep = write_sweep_run(
+        tmp_path / "sweep", {"lfd.coef": [0.1, 1], "lfd.term": ["clipped", "separate"]},
+        lambda p: fast_curve if (p["lfd.coef"], p["lfd.term"]) == (1, "separate") else ppo_curve,
+    )  # fmt: skip
+    res = rp.report([str(ppo), str(sweep)], tmp_path / "out", smooth_window=1, resamples=200,
+                    plots=True)  # fmt: skip
+    r50 = {
+        r["method"]: float(r["ratio"]) for r in table(tmp_path / "out") if r["level_pct"] == "50"
+    }
+    assert r50 == {
+        "DemoPPO (ratio 0.2, coef=0.1, term=clipped)": 1.0,
+        "DemoPPO (ratio 0.2, coef=0.1, term=separate)": 1.0,
+        "DemoPPO (ratio 0.2, coef=1.0, term=clipped)": 1.0,
+        "DemoPPO (ratio 0.2, coef=1.0, term=separate)": 0.5,  # int 1 in the CSV == 1.0
+    }
+    with (tmp_path / "out" / "sensitivity.csv").open() as f:
+        sens = list(csv.DictReader(f))
+    assert [r["settings"] for r in sens][0] == "coef=1.0; term=separate"  # best first
+    assert [float(r["ratio50"]) for r in sens] == [0.5, 1.0, 1.0, 1.0]
+    assert "| 1.0 | separate | 0.50 [" in res["sensitivity"]
+    assert (tmp_path / "out" / "sensitivity_hopper.png").is_file()
+
+
+def test_a_sweep_of_ppo_settings_is_not_one_ppo_baseline(tmp_path):
+    ppo = write_run(tmp_path / "ppo", {0.0: ppo_curve})
+    sweep = write_sweep_run(tmp_path / "sweep", {"ppo.gamma": [0.9, 0.99], "lfd.coef": [1]},
+                            lambda p: ppo_curve)  # fmt: skip
+    with pytest.raises(rp.ReportError, match=r"different setups.*ppo.gamma: None vs 0.9"):
+        rp.report([str(ppo), str(sweep)], tmp_path / "out", resamples=200, plots=False)
+
+
+def test_ppo_copies_in_a_sweep_count_once(tmp_path):
+    """sweep.lfd.ratio=[0,0.2] x another LfD setting: the ratio-0 runs are one PPO per seed."""
+    sweep = write_sweep_run(
+        tmp_path / "sweep", {"lfd.ratio": [0.0, 0.2], "lfd.coef": [0.1, 1]},
+        lambda p: ppo_curve if p["lfd.ratio"] == 0 else fast_curve,
+    )  # fmt: skip
+    rp.report([str(sweep)], tmp_path / "out", smooth_window=1, resamples=200, plots=False)
+    rows = [r for r in table(tmp_path / "out") if r["level_pct"] == "50"]
+    assert {r["method"]: float(r["ratio"]) for r in rows} == {
+        "DemoPPO (ratio 0.2, coef=0.1)": 0.5, "DemoPPO (ratio 0.2, coef=1.0)": 0.5,
+    }  # fmt: skip
+    assert "PPO: 3 seeds (0, 1, 2)" in (tmp_path / "out" / "table1.md").read_text()
