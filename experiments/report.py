@@ -27,6 +27,7 @@ import io
 import json
 import math
 import sys
+import textwrap
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +46,8 @@ PAPER_TABLE1 = {
     "swimmer": {85: 0.60, 70: 0.71, 50: 0.77, 20: 1.00},
 }
 METRICS = {"train": "train/episode_return", "eval": "eval/episode_reward"}
+# LfD settings added after runs were committed: what those runs did (no held-out frames, eq. 5)
+LEGACY_LFD = {"lfd.term": "unclipped", "lfd.holdout": 0.0}
 # Config keys that may differ between runs compared in one env: the seeds, the LfD settings (they
 # define the method), run bookkeeping. Everything else (env, ppo, precision) must match.
 FREE_KEYS = (
@@ -136,6 +139,8 @@ def load_runs(run_dir: Path) -> list[Run]:
         raise ReportError(f"{cfg_path}: not valid YAML ({e})") from None
     if "env.name" not in config:
         raise ReportError(f"{cfg_path}: no env.name (not a run config)")
+    for k, v in LEGACY_LFD.items():  # a config written before the key existed
+        config.setdefault(k, v)
     # swept settings (sweep.<key>: [values]): each run's value is its `<key>` column
     swept = [k[len("sweep.") :] for k, v in config.items() if k.startswith("sweep.") and v]
     opener = gzip.open if csv_path.suffix == ".gz" else open
@@ -911,28 +916,40 @@ def _mean_col(m: Method, col: str) -> float:
 
 
 def _plot_sensitivity(out: Path, env: str, cs: list[Comparison], keys: list[str], i: int) -> Path:
+    """Row 1: the ``LEVELS[i]`` % ratio, row 2: the AUC ratio, against each differing setting."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.4), squeeze=False)
-    for ax, key in zip(axes[0], keys):
-        values = sorted({json.dumps(_setting(c.demo, key)) for c in cs})
+    def value_order(key):
+        vals = {json.dumps(_setting(c.demo, key)): _setting(c.demo, key) for c in cs}
+        numeric = all(isinstance(v, (int, float)) for v in vals.values())
+        return sorted(vals, key=lambda k: vals[k] if numeric else k)
+
+    fig, axes = plt.subplots(2, len(keys), figsize=(3.2 * len(keys), 6), squeeze=False)
+    for col, key in enumerate(keys):
+        values = value_order(key)
         for j, c in enumerate(cs):
             x = values.index(json.dumps(_setting(c.demo, key))) + 0.5 * (j / len(cs) - 0.5)
-            r, (lo, hi) = c.steps[i, 2], c.ci[i]
-            if not math.isfinite(r):
-                continue
-            lo, hi = (r if not math.isfinite(v) else v for v in (lo, hi))
-            ax.errorbar(x, r, yerr=[[r - lo], [max(hi - r, 0)]], fmt="o", ms=3, lw=0.8,
-                        color="C0" if j else "C3")  # fmt: skip
-        ax.axhline(1.0, color="k", lw=0.8, ls=":")
-        ax.set_xticks(range(len(values)), [json.loads(v) for v in values], fontsize=8)
-        ax.set_xlabel(key)
-        ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel(f"steps to {LEVELS[i]} % of PPO max / PPO's")
-    fig.suptitle(f"{env}: every DemoPPO method (red: best), 95 % bootstrap intervals", fontsize=9)
+            for row, (y, (lo, hi)) in enumerate(
+                ((c.steps[i, 2], c.ci[i]), (c.auc_ratio, c.auc_ci))
+            ):
+                if not math.isfinite(y):
+                    continue
+                lo, hi = (y if not math.isfinite(v) else v for v in (lo, hi))
+                axes[row][col].errorbar(x, y, yerr=[[y - lo], [max(hi - y, 0)]], fmt="o", ms=3,
+                                        lw=0.8, color="C3" if j == 0 else "C0")  # fmt: skip
+        for row in range(2):
+            ax = axes[row][col]
+            ax.axhline(1.0, color="k", lw=0.8, ls=":")
+            ax.set_xticks(range(len(values)), [json.loads(v) for v in values], fontsize=8)
+            ax.set_xlabel(key)
+            ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel(f"steps to {LEVELS[i]} % / PPO's (< 1: faster)")
+    axes[1][0].set_ylabel("AUC / PPO's (> 1: more return)")
+    fig.suptitle(f"{env}: every DemoPPO method (red: first in sensitivity.md), 95 % bootstrap "
+                 "intervals", fontsize=9)  # fmt: skip
     fig.tight_layout()
     p = out / f"sensitivity_{env}.png"
     fig.savefig(p, dpi=110, metadata={"Software": None})
@@ -966,7 +983,8 @@ def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
     def draw(ax, cv):
         for i, (m, v) in enumerate(zip(cv.methods, cv.values)):
             lo, hi = band(v)
-            ax.plot(cv.steps, v.mean(0), color=f"C{i}", lw=1.4, label=f"{m.label} ({len(v)} seeds)")
+            label = textwrap.fill(f"{m.label} ({len(v)} seeds)", 60)
+            ax.plot(cv.steps, v.mean(0), color=f"C{i}", lw=1.4, label=label)
             ax.fill_between(cv.steps, lo, hi, color=f"C{i}", alpha=0.2, lw=0)
             stop = m.stop_epoch
             if stop is not None:
@@ -977,7 +995,7 @@ def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
         ax.set_xlabel("env steps")
         ax.set_ylabel(f"{opts.metric} episode return")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.22))
 
     paths = []
     meta = {"Software": None}
@@ -986,7 +1004,7 @@ def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
         draw(ax, cv)
         fig.tight_layout()
         p = out / f"curves_{env}.png"
-        fig.savefig(p, dpi=110, metadata=meta)
+        fig.savefig(p, dpi=110, metadata=meta, bbox_inches="tight")
         plt.close(fig)
         paths.append(p)
     n = len(curves)
@@ -1003,7 +1021,7 @@ def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
     )
     fig.tight_layout()
     p = out / "curves.png"
-    fig.savefig(p, dpi=110, metadata=meta)
+    fig.savefig(p, dpi=110, metadata=meta, bbox_inches="tight")
     plt.close(fig)
     return [p, *paths]
 

@@ -18,7 +18,7 @@ COMMON="preset=paper seeds=5 seed=$SEED total_steps=10000000000 num_eval_envs=0 
   logging.progress=false logging.tensorboard=false logging.checkpoint_every=1000000
   logging.plot=false"
 # stage 1: the form of the D_p term x its weight x its advantage, guided for the whole run
-GRID="lfd.ratio=0.2 lfd.stop_epoch=1000000 sweep.lfd.term=[unclipped,clipped,separate]
+GRID="lfd.ratio=0.2 lfd.threshold=0.9 lfd.stop_epoch=1000000 sweep.lfd.term=[unclipped,clipped,separate]
   sweep.lfd.coef=[0.1,1] sweep.lfd.advantage=[td,td_positive,constant]"
 # stage 2 (stage 1's best form: separate D_p steps, constant advantage): how many frames, which
 # ones, and for how long, with PPO in the same program (ratio 0: its LfD settings are inert, and

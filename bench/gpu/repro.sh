@@ -13,7 +13,7 @@ source ${PRELUDE:-bench/gpu/prelude.sh}
 T=${T:-440}
 JOBS=${JOBS:-ant-massive humanoid-massive}
 OUT=${OUT:-/tmp/repro-out}; mkdir -p $OUT /tmp/r
-COMMON="preset=massive seeds=3 lfd_sweep=[0,0.2] total_steps=10000000000 num_eval_envs=16
+COMMON="preset=massive lfd=paper seeds=3 lfd_sweep=[0,0.2] total_steps=10000000000 num_eval_envs=16
   logging.progress=false logging.tensorboard=false logging.checkpoint_every=1000000"
 # lfd.action_limit=0.995: the tanh policy's likelihood target for a saturated demo action is
 # atanh(0.995) = 3.0 instead of atanh(1 - eps) = 7.25 (README, DemoPPO step 4)

@@ -25,3 +25,15 @@ report $R/brax/runs --out $R/brax
 # above. hopper: paper preset (CPU); ant: massive preset (H200), up to the 0.4 run's stop at 27.9 M
 report $R/fig6/runs $R/table1/runs/hopper-paper --env hopper --out $R/fig6/hopper
 report $R/fig6/brax-runs $R/brax/runs/ant-massive --env ant --max-steps 27852800 --out $R/fig6/ant-brax
+# Calibration (GPU, seeds 0-4): stage 1 = D_p form x coef x advantage, compared over the
+# common steps of the grid and its PPO (time-limited jobs stopped at different epochs);
+# stage 2 = ratio x threshold x stop_epoch of stage 1's best form, PPO inside the grid
+C=$R/calibration
+report $C/stage1/runs/hopper-grid $C/stage1/runs/hopper-ppo --max-steps 32000 --out $C/stage1/hopper
+report $C/stage1/runs/swimmer-grid $C/stage1/runs/swimmer-ppo --max-steps 40000 --out $C/stage1/swimmer
+report $C/stage2/runs/hopper-stage2 --out $C/stage2/hopper
+report $C/stage2/runs/swimmer-stage2 --out $C/stage2/swimmer
+# the chosen setting on fresh seeds 100-104 (2-core CPU, 1 M steps), beside PPO and eq. 5 as
+# written (lfd=paper) on the same seeds
+report $C/fresh-seeds/runs $R/fresh-seeds/runs --out $C/fresh-seeds
+report $C/fresh-seeds/runs $R/fresh-seeds/runs --metric eval --out $C/fresh-seeds/eval

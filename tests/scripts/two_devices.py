@@ -58,8 +58,16 @@ metric_diff = max(
     for key in x
     if key.startswith("train/") and np.all(np.isfinite(x[key]))
 )
+def rel_to_scale(x, y):
+    """Largest difference relative to the leaf's own scale (a weight near 0 has no meaningful
+    relative error of its own)."""
+    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    return float(np.max(np.abs(x - y)) / (np.max(np.abs(x)) + 1e-6)) if x.size else 0.0
+
+
 param_diff = max(
-    rel(x, y) for x, y in zip(jax.tree.leaves(a.policy_params), jax.tree.leaves(b.policy_params))
+    rel_to_scale(x, y)
+    for x, y in zip(jax.tree.leaves(a.policy_params), jax.tree.leaves(b.policy_params))
 )
 devices_b = sorted({d.id for d in b.env_state.obs.sharding.device_set})
 print(

@@ -1,9 +1,10 @@
 # @package lfd
-# Demonstration guidance (paper section III). ratio 0 = plain PPO. The D_p form, advantage,
-# threshold and stop are calibrated (experiments/results/calibration/, RESULTS.md): separate D_p
-# steps with their own KL budget, constant advantage, H = E's largest distance, guided
-# throughout: on hopper (seeds 0-4, 112 k steps) AUC 1.96x PPO vs 0.30-0.38x for eq. 5 as
-# written, which spends PPO's KL budget. `lfd=paper` restores the paper's literal settings.
+# Demonstration guidance (paper section III). ratio 0 = plain PPO (calibrated ratio: 0.4).
+# term, advantage, threshold and stop_epoch are calibrated (experiments/results/RESULTS.md,
+# Calibration): eq. 5 as written spends PPO's KL budget (KL stop in 95-100 % of epochs, hopper
+# AUC 0.40-0.46x PPO's over 32 k steps); separate D_p steps with a constant advantage, H = E's
+# largest distance and guidance throughout gave hopper AUC 1.96x PPO's over 112 k steps (seeds
+# 0-4). `lfd=paper` selects the paper's settings.
 ratio: 0.0                # demo frames sampled per epoch as a fraction of |E| (paper: 0.2; ablation 0.4)
 demos: null               # dataset path; null -> demos/<env>/expert.npz
 num_clusters: 8           # K of the K-means over E's normalised observations
