@@ -58,6 +58,8 @@ metric_diff = max(
     for key in x
     if key.startswith("train/") and np.all(np.isfinite(x[key]))
 )
+
+
 def rel_to_scale(x, y):
     """Largest difference relative to the leaf's own scale (a weight near 0 has no meaningful
     relative error of its own)."""
