@@ -75,6 +75,8 @@ DIAGNOSTICS = {
     "lfd/dp_logprob": "D_p log-likelihood",
     "train/kl_stopped": "KL-stop rate",
     "train/policy_updates": "policy updates",
+    "lfd/separate_updates": "separate D_p steps",
+    "lfd/holdout_logprob": "held-out demo log-likelihood",
 }
 
 
@@ -766,7 +768,9 @@ def write_diagnostics(out: Path, groups: dict, opts) -> str:
         "lfd.stop_epoch epochs) and after it (n/a: no guidance). Selected fraction: D_p "
         "frames / sampled demo frames; D_p loss share: "
         "|D_p term| / (|PPO surrogate| + |D_p term|); KL-stop rate: share of epochs whose policy "
-        "updates stopped early at 1.5 × target KL; policy updates: policy SGD steps per epoch.",
+        "updates stopped early at 1.5 × target KL; policy updates: policy SGD steps per epoch; "
+        "separate D_p steps: lfd.term=separate's steps per epoch; held-out demo log-likelihood: "
+        "the policy's mean log pi(a|s) on demo frames never sampled for D_p.",
         "",
         "| env | method | phase | epochs | " + " | ".join(DIAGNOSTICS.values()) + " |",
         "|" + "---|" * (4 + len(DIAGNOSTICS)),
