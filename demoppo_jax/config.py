@@ -308,6 +308,10 @@ class TrainConfig:
     def num_runs(self) -> int:
         return self.seeds * len(self.grid)
 
+    def run_seed(self, run: int) -> int:
+        """Seed of vmapped run ``run`` (seed-major: seeds x grid points)."""
+        return self.seed + run // len(self.grid)
+
     def run_values(self, run: int) -> dict[str, Any]:
         """Swept values of vmapped run ``run``."""
         return self.grid[run % len(self.grid)]

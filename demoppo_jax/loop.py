@@ -65,9 +65,8 @@ def first_nonfinite(
                 run = int(bad[0])
                 if config is None:
                     return NonFiniteError(epoch0 + e + 1, run, key)
-                n = len(config.ratios)
-                return NonFiniteError(epoch0 + e + 1, run, key, config.seed + run // n,
-                                      float(config.ratios[run % n]))  # fmt: skip
+                ratio = float(config.ratios[run % len(config.grid)])
+                return NonFiniteError(epoch0 + e + 1, run, key, config.run_seed(run), ratio)
     return None
 
 

@@ -19,6 +19,11 @@ class PPOBatch:
     target: jax.Array  # [N] value targets
 
 
+def approx_kl(log_ratio: jax.Array) -> jax.Array:
+    """k3 estimator of KL(pi_old || pi) from log(pi / pi_old): non-negative, unbiased."""
+    return jnp.mean(jnp.exp(log_ratio) - 1.0 - log_ratio)
+
+
 def _lfd_from_logp(dp: DpBatch, logp: jax.Array) -> tuple[jax.Array, jax.Array]:
     n = jnp.maximum(jnp.sum(dp.mask), 1.0)
     term = -jnp.sum(dp.mask * dp.advantage * logp) / n
@@ -88,8 +93,7 @@ def policy_loss(
     metrics = {
         "train/policy_loss": ppo,
         "train/entropy": entropy,
-        # k3 estimator of KL(pi_old || pi): non-negative, unbiased.
-        "train/approx_kl": jnp.mean(ratio - 1.0 - log_ratio),
+        "train/approx_kl": approx_kl(log_ratio),
         "train/clip_frac": jnp.mean((jnp.abs(ratio - 1.0) > clip_eps).astype(jnp.float32)),
     }
     if dp is not None:

@@ -59,6 +59,11 @@ def _finite(tree) -> jax.Array:
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
+def _keep_where(cond: jax.Array, old, new):
+    """``old`` where ``cond`` (a masked update), else ``new``; leaf by leaf."""
+    return jax.tree.map(lambda o, n: jnp.where(cond, o, n), old, new)
+
+
 def _optimizer(lr: float | jax.Array, max_grad_norm: float):
     # a traced (swept) step size enters as a constant schedule: same arithmetic as a float
     tx = optax.adam(lr if isinstance(lr, float) else (lambda _: lr))
@@ -253,9 +258,6 @@ class Trainer:
         target_kl = self._knob(ts, "ppo.target_kl")
         kl_limit = jnp.where(target_kl > 0, 1.5 * target_kl, jnp.inf) if kl_stop else None
 
-        def masked(stop_now, old, new):
-            return jax.tree.map(lambda o, n: jnp.where(stop_now, o, n), old, new)
-
         def minibatch_step(carry, data):
             pp, vp, popt, vopt, stopped = carry
             mb, dp_mb = data
@@ -266,7 +268,7 @@ class Trainer:
                 new_pp = optax.apply_updates(pp, upd)
             if kl_stop:
                 stopped = stopped | (pm["train/approx_kl"] > kl_limit)
-                new_pp, new_popt = masked(stopped, (pp, popt), (new_pp, new_popt))
+                new_pp, new_popt = _keep_where(stopped, (pp, popt), (new_pp, new_popt))
             pp, popt = new_pp, new_popt
             with jax.named_scope("value_grad"):
                 (_, vm), vg = jax.value_and_grad(v_loss, has_aux=True)(vp, normalizer, mb)
@@ -326,14 +328,13 @@ class Trainer:
             p, o, stopped = carry
             if kl_limit is not None:
                 m, s = net.dist_params(p, normalizer, batch.obs)
-                log_ratio = net.raw_log_prob(batch.raw_action, m, s) - logp_ref
-                kl = jnp.mean(jnp.exp(log_ratio) - 1.0 - log_ratio)
+                kl = losses.approx_kl(net.raw_log_prob(batch.raw_action, m, s) - logp_ref)
                 stopped = stopped | (kl > kl_limit)
             g = jax.grad(loss)(p, dp_mb)
             upd, new_o = ptx.update(g, o, p)
             new_p = optax.apply_updates(p, upd)
             keep = stopped | jnp.logical_not(on) | (jnp.sum(dp_mb.mask) == 0)
-            new_p, new_o = jax.tree.map(lambda a, b: jnp.where(keep, a, b), (p, o), (new_p, new_o))
+            new_p, new_o = _keep_where(keep, (p, o), (new_p, new_o))
             return (new_p, new_o, stopped), 1.0 - keep.astype(jnp.float32)
 
         def one_pass(carry, k):
@@ -366,8 +367,9 @@ class Trainer:
     # ----- batched, jitted entry points (runs axis first) -------------------------------
     def run_keys(self) -> jax.Array:
         """Per-run PRNG keys: run (seed i, grid point j) uses PRNGKey(seed + i)."""
-        seeds = np.repeat(np.arange(self.config.seeds) + self.config.seed, len(self.config.grid))
-        return jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])
+        return jnp.stack(
+            [jax.random.PRNGKey(self.config.run_seed(r)) for r in range(self.config.num_runs)]
+        )
 
     def run_ratios(self) -> jax.Array:
         return jnp.asarray(np.tile(np.asarray(self.config.ratios, np.float32), self.config.seeds))

@@ -240,7 +240,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     from experiments.logger import RunLogger
 
     runs = range(config.num_runs)
-    seeds = [config.seed + r // len(config.grid) for r in runs]
+    seeds = [config.run_seed(r) for r in runs]
     ratios = [config.ratios[r % len(config.grid)] for r in runs]
     values = [{k: v for k, v in config.run_values(r).items() if k != "lfd.ratio"} for r in runs]
     logger = RunLogger(
