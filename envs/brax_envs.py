@@ -22,9 +22,24 @@ def _brax_defaults(name: str) -> dict[str, Any]:
     return cfg
 
 
+SOLVER_KEYS = {"solver_iterations": "opt.iterations", "ls_iterations": "opt.ls_iterations"}
+
+
 def _make_factory(name: str):
     def factory(**cfg: Any):
-        return brax_envs.get_environment(name, backend="mjx", **cfg)
+        solver = {SOLVER_KEYS[k]: cfg.pop(k) for k in SOLVER_KEYS}
+        for key, value in solver.items():
+            if value is not None and (
+                isinstance(value, bool) or not isinstance(value, int) or value < 1
+            ):
+                raise ValueError(
+                    f"{name}: {key.split('.')[1]} must be an integer >= 1 or null, got {value!r}"
+                )
+        env = brax_envs.get_environment(name, backend="mjx", **cfg)
+        solver = {k: v for k, v in solver.items() if v is not None}
+        if solver:
+            env.sys = env.sys.tree_replace(solver)
+        return env
 
     return factory
 
@@ -33,6 +48,11 @@ def _make_default_config(name: str):
     def default_config() -> dict[str, Any]:
         cfg = _brax_defaults(name)
         cfg["episode_length"] = 1000  # steps before truncation (Gym's MuJoCo time limit)
+        # MJX constraint solver budget per physics step; null = Brax's (hopper: 4 iterations,
+        # MuJoCo's 50 line-search steps; ant, humanoid: 1 and 4). The line search runs all of
+        # its steps under vmap, so hopper's 50 dominate its step time (BENCHMARKS.md).
+        cfg["solver_iterations"] = None
+        cfg["ls_iterations"] = None
         return cfg
 
     return default_config

@@ -90,6 +90,63 @@ def set_precision(precision: str) -> None:
     jax.config.update("jax_default_matmul_precision", precision)
 
 
+class CacheCounter:
+    """What JAX's persistent compilation cache did in this process (``jax.monitoring`` events):
+    programs loaded from it, programs written to it, compile seconds saved."""
+
+    EVENTS = {"/jax/compilation_cache/cache_hits": "hits",
+              "/jax/compilation_cache/cache_misses": "written"}  # fmt: skip
+    SAVED = "/jax/compilation_cache/compile_time_saved_sec"
+
+    def __init__(self):
+        self.counts = {"hits": 0, "written": 0, "saved_s": 0.0}
+        jax.monitoring.register_event_listener(self._on_event)
+        jax.monitoring.register_event_duration_secs_listener(self._on_duration)
+
+    def _on_event(self, event: str, **_kw) -> None:
+        if event in self.EVENTS:
+            self.counts[self.EVENTS[event]] += 1
+
+    def _on_duration(self, event: str, duration: float, **_kw) -> None:
+        if event == self.SAVED:
+            self.counts["saved_s"] += duration
+
+
+_CACHE_COUNTER: CacheCounter | None = None
+
+
+def use_compilation_cache(path: str | None) -> dict | None:
+    """Turns on JAX's persistent compilation cache in ``path`` (``~`` expanded; None: left as
+    JAX has it, i.e. off unless ``JAX_COMPILATION_CACHE_DIR`` is set).
+
+    A second start of the same program (a resumed run, another identical run) loads the compiled
+    chunk from disk instead of compiling it. Returns the live hit/miss counts of this process.
+    """
+    global _CACHE_COUNTER
+    if path is None:
+        return None
+    d = Path(str(path)).expanduser()
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        err = f"cannot create it ({e})"
+    else:
+        err = None if os.access(d, os.W_OK | os.X_OK) else "it is not writable"
+    if err:
+        raise UserError(
+            f"compilation_cache_dir={path}: {err}; pass another directory, or "
+            "compilation_cache_dir=null to turn the cache off"
+        )
+    if jax.config.jax_compilation_cache_dir != str(d):
+        from jax.experimental.compilation_cache import compilation_cache as cc
+
+        jax.config.update("jax_compilation_cache_dir", str(d))
+        cc.reset_cache()  # the cache binds its directory on first use
+    if _CACHE_COUNTER is None:
+        _CACHE_COUNTER = CacheCounter()
+    return _CACHE_COUNTER.counts
+
+
 def load_demo_frames(config: TrainConfig, env):
     """Loads and validates the LfD dataset for ``config`` (None when LfD is off)."""
     if max(config.ratios) <= 0:

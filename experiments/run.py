@@ -21,12 +21,20 @@ from omegaconf import DictConfig, OmegaConf
 
 from demoppo_jax.config import flatten
 from experiments import schema
-from experiments.common import UserError, fail, load_demo_frames, protect_stdout, set_precision
+from experiments.common import (
+    UserError,
+    fail,
+    load_demo_frames,
+    protect_stdout,
+    set_precision,
+    use_compilation_cache,
+)
 
 schema.register()
 
 # Keys a resumed run may change: they do not alter the training computation.
-RESUME_MUTABLE = ("total_steps", "logging.", "resume", "overwrite", "num_eval_envs", "time_limit_s")
+RESUME_MUTABLE = ("total_steps", "logging.", "resume", "overwrite", "num_eval_envs", "time_limit_s",
+                  "compilation_cache_dir")  # fmt: skip
 RUN_MARKERS = ("config.yaml", "metrics.csv", "checkpoints")
 MIN_FREE_BYTES = 200 * 2**20
 
@@ -69,7 +77,7 @@ def resolve_resume(cfg: DictConfig, overrides: list[str]) -> DictConfig:
             f"resume={run_dir}: the run was trained with a different config; mismatching keys: "
             + "; ".join(bad)
         )
-    for k in ("total_steps", "num_eval_envs", "time_limit_s"):
+    for k in ("total_steps", "num_eval_envs", "time_limit_s", "compilation_cache_dir"):
         if k in touched:
             saved[k] = cfg[k]
     for k in b:
@@ -144,6 +152,8 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     if cfg.resume:
         cfg = resolve_resume(cfg, overrides)
     set_precision(cfg.matmul_precision)
+    cache = use_compilation_cache(cfg.get("compilation_cache_dir"))
+    cache_start = dict(cache) if cache else None
     limit = cfg.get("time_limit_s")
     if limit is not None and not limit > 0:
         raise UserError(f"time_limit_s must be > 0 seconds (or null for none), got {limit!r}")
@@ -272,6 +282,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     last_saved = {"chunk": start_chunk - 1, "epoch": resume_epoch}
     last_logged = {"res": None}
+    first = {"s": None}  # time to the first finished chunk, compile included
     t_start = time.perf_counter()
 
     def save(res, st):
@@ -285,6 +296,8 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
 
     def on_chunk(res, st):
         logger.log_chunk(res)
+        if last_logged["res"] is None:
+            first["s"] = time.perf_counter() - t_start
         last_logged["res"] = res
         if limit is not None and time.perf_counter() - t_start >= limit:
             stop["time_limit"] = True
@@ -353,6 +366,13 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         "error": error,
         "last_checkpoint": last_saved["epoch"],
         "eval_return": {k: v.tolist() for k, v in last.eval_metrics.items()} if last else {},
+        "first_chunk_s": first["s"],
+        "compilation_cache": None
+        if cache is None
+        else {
+            "dir": str(Path(cfg.compilation_cache_dir).expanduser()),
+            **{k: round(cache[k] - cache_start[k], 3) for k in cache},
+        },
     }
     ckpt.write_atomic(run_dir / "summary.json", json.dumps(summary, indent=2))
     if stop["signal"] and code == 0:
@@ -371,6 +391,10 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         f"results: {run_dir.absolute()} (metrics.csv, checkpoints/, "
         f"{'learning_curve.png, ' if png else ''}tb/, summary.json)"
     )
+    if first["s"] is not None:
+        c = summary["compilation_cache"]
+        how = "" if c is None else f"; compilation cache: {c['hits']} loaded, {c['written']} written"
+        print(f"first chunk after {first['s']:.1f} s (compile included{how})")
     if last and "eval/episode_reward" in last.eval_metrics:
         r = last.eval_metrics["eval/episode_reward"]
         print(f"final eval return: {r.mean():.2f} ± {r.std():.2f} over {len(r)} run(s)")

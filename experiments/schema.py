@@ -130,6 +130,8 @@ class RunSchema:
     matmul_precision: str = "highest"  # jax_default_matmul_precision (MJX needs fp32 matmuls)
     # wall-clock budget (s): checkpoint and stop after the first chunk that passes it
     time_limit_s: float | None = None
+    # persistent XLA compilation cache: a resumed or repeated run loads its programs; null: off
+    compilation_cache_dir: str | None = "~/.cache/demoppo_jax/xla"
 
 
 def register() -> None:

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -15,6 +18,7 @@ from experiments.common import UserError
 
 CONF = str((Path(run_cli.__file__).parent / "conf").absolute())
 BASE = ["env=probe_reach", "preset=tiny", "logging.progress=false", "logging.tensorboard=false",
+        "compilation_cache_dir=null",
         "epochs_per_chunk=2", "num_eval_envs=2"]  # fmt: skip
 
 
@@ -127,6 +131,11 @@ BAD = [
     (["lfd.action_limit=1.5"], r"lfd.action_limit must be in \(0, 1\], got 1.5"),
     (["sweep.lfd.num_clusters=[4,8]"], r"sweep.lfd.num_clusters cannot be swept"),
     (["sweep.ppo.gamma=[0.9,2]"], r"sweep.ppo.gamma value 2: ppo.gamma must be in \[0, 1\]"),
+    (["env=hopper", "+env.overrides.ls_iterations=0"], r"ls_iterations must be an integer >= 1"),
+    (
+        ["compilation_cache_dir=/proc/no/cache"],
+        r"compilation_cache_dir=/proc/no/cache: cannot create",
+    ),
 ]
 
 
@@ -136,6 +145,24 @@ def test_bad_inputs_fail_before_writing(tmp_path, extra, match):
     with pytest.raises(UserError, match=match):
         _train(BASE + ["total_steps=64", f"logging.run_dir={d}"] + extra)
     assert not d.exists()
+
+
+def test_second_start_loads_the_compilation_cache(tmp_path):
+    """Two processes, one cache directory: the first writes the compiled programs, the second
+    (an identical run) loads them and compiles none that the first wrote."""
+    cache = tmp_path / "xla"
+    args = [a for a in BASE if not a.startswith("compilation_cache_dir")]
+    args += ["total_steps=64", f"compilation_cache_dir={cache}"]
+    repo = Path(run_cli.__file__).parents[1]
+    seen = []
+    for i in range(2):
+        d = tmp_path / f"run{i}"
+        cmd = [sys.executable, "-m", "experiments.run", *args, f"logging.run_dir={d}"]
+        subprocess.run(cmd, cwd=repo, check=True, capture_output=True, timeout=900)
+        seen.append(json.loads((d / "summary.json").read_text())["compilation_cache"])
+    assert seen[0]["dir"] == str(cache) and seen[0]["hits"] == 0 and seen[0]["written"] >= 1
+    assert seen[1]["written"] == 0 and seen[1]["hits"] >= seen[0]["written"], seen
+    assert seen[1]["saved_s"] > 0
 
 
 def test_sweep_runs_as_one_program_and_logs_each_runs_values(tmp_path):

@@ -54,6 +54,19 @@ def test_unknown_override_key():
         envs.make("probe_reach", bogus=1)
 
 
+def test_solver_budget_overrides():
+    """``solver_iterations`` / ``ls_iterations`` set MJX's solver options; null keeps Brax's."""
+    opt = envs.make("hopper").sys.opt
+    assert (opt.iterations, opt.ls_iterations) == (4, 50)  # Brax's hopper (MuJoCo's line search)
+    opt = envs.make("hopper", solver_iterations=1, ls_iterations=4).sys.opt
+    assert (opt.iterations, opt.ls_iterations) == (1, 4)
+    opt = envs.make("ant", ls_iterations=8).sys.opt
+    assert (opt.iterations, opt.ls_iterations) == (1, 8)
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="ls_iterations must be an integer >= 1 or null"):
+            envs.make("hopper", ls_iterations=bad)
+
+
 def test_default_config_is_fresh():
     a = envs.default_config("hopper")
     a["episode_length"] = 1

@@ -51,6 +51,7 @@ from experiments.common import UserError, set_precision
 REPO = Path(run_cli.__file__).parents[1]
 CONF = str((Path(run_cli.__file__).parent / "conf").absolute())
 BASE = ["env=probe_reach", "preset=tiny", "logging.progress=false", "logging.tensorboard=false",
+        "compilation_cache_dir=null",
         "logging.plot=false", "epochs_per_chunk=2", "num_eval_envs=2"]  # fmt: skip
 STEPS_PER_EPOCH = 32  # preset=tiny: 2 envs x 16 steps
 CHUNK = 2  # epochs per chunk

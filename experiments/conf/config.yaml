@@ -23,6 +23,8 @@ matmul_precision: highest  # jax_default_matmul_precision (MJX physics needs ful
                            # the policy/value MLPs use ppo.network_precision instead
 time_limit_s: null    # wall-clock budget (s, compile included): after the chunk that passes it,
                       # checkpoint and stop with status "time_limit" (exit 0; resume= continues)
+compilation_cache_dir: ~/.cache/demoppo_jax/xla  # JAX's persistent compilation cache: a resumed
+                      # or repeated run loads its compiled programs from here; null = off
 
 hydra:
   run:
