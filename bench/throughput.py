@@ -210,7 +210,7 @@ def run_interleaved(jobs: list[Job], repeats: int) -> None:
 # env resolution
 
 
-def resolve_env(name: str):
+def resolve_env(name: str, overrides: dict | None = None):
     """Returns (registered env or None, note). Imports ``envs.<name>`` for robot packages."""
     import envs
 
@@ -222,7 +222,7 @@ def resolve_env(name: str):
         if name not in envs.names():
             return None, f"skipped: envs.{name} imported but {name!r} is not registered"
     try:
-        return envs.make(name), ""
+        return envs.make(name, **(overrides or {})), ""
     except Exception as e:
         return None, f"skipped: envs.make({name!r}) failed: {type(e).__name__}: {e}"
 
@@ -396,7 +396,7 @@ def bench_brax(env, name: str, shape: Shape, repeats: int, episode_length: int):
 
 
 def make_config(name: str, shape: Shape, episode_length: int, seeds: int = 1, ratio: float = 0.0,
-                ppo_overrides: dict | None = None):  # fmt: skip
+                ppo_overrides: dict | None = None, env_overrides: dict | None = None):  # fmt: skip
     from demoppo_jax.config import LfDConfig, PPOConfig, TrainConfig
 
     fields = dict(
@@ -412,6 +412,7 @@ def make_config(name: str, shape: Shape, episode_length: int, seeds: int = 1, ra
     ppo_cfg = PPOConfig(**{**fields, **(ppo_overrides or {})})
     return TrainConfig(
         env=name,
+        env_overrides=tuple(sorted((env_overrides or {}).items())),
         episode_length=episode_length,
         total_steps=ppo_cfg.batch_size * shape.chunk_epochs,
         epochs_per_chunk=shape.chunk_epochs,
@@ -650,6 +651,18 @@ def _split_list(values: Sequence[str] | None, cast=str) -> list:
     return out
 
 
+def _env_overrides(p: argparse.ArgumentParser, items: Sequence[str]) -> dict:
+    import yaml
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            p.error(f"--env-override {item!r}: expected KEY=VALUE (a key of the env's config)")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
 def _ppo_overrides(p: argparse.ArgumentParser, items: Sequence[str]) -> dict:
     import yaml
 
@@ -689,6 +702,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--ppo", action="append", default=[], metavar="KEY=VALUE",
                    help="PPOConfig field for our trainer, e.g. --ppo network_precision=highest "
                         "(repeatable; YAML values)")  # fmt: skip
+    p.add_argument("--env-override", action="append", default=[], metavar="KEY=VALUE",
+                   help="env config key for every part, e.g. --env-override ls_iterations=4 "
+                        "(repeatable; YAML values; keys: envs.default_config(name))")  # fmt: skip
     p.add_argument("--matmul-precision", default=None, choices=["default", "high", "highest"],
                    help="jax_default_matmul_precision for everything (the CLI runs 'highest'); "
                         "default: JAX's own")  # fmt: skip
@@ -696,6 +712,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     args.env = _split_list(args.env) or ["ant"]
     args.num_envs = _split_list(args.num_envs, int) or [None]
     args.ppo = _ppo_overrides(p, args.ppo)
+    args.env_override = _env_overrides(p, args.env_override)
     args.parts = _split_list([args.parts])
     bad = sorted(set(args.parts) - set(ALL_PARTS))
     if bad:
@@ -791,7 +808,7 @@ def _run_part(rows: list[dict], fn, env_name, what, num_envs, *a, **kw):
 def bench_env(name: str, num_envs: int | None, args, save=None) -> list[dict]:
     """Rows of one (env, num_envs) workload; ``save(rows)`` is called before the Brax part."""
     rows: list[dict] = []
-    env, note = resolve_env(name)
+    env, note = resolve_env(name, args.env_override)
     if env is None:
         return [{"env": name, "what": "-", "num_envs": num_envs, "steps_per_s": None,
                  "compile_s": None, "skipped": True, "notes": note}]  # fmt: skip
@@ -823,20 +840,36 @@ def bench_env(name: str, num_envs: int | None, args, save=None) -> list[dict]:
     want_seeds = "seeds" in parts and args.seeds > 1
     lfd_trainer, ours_trainer, dnote = None, None, ""
     if "ours" in parts or want_lfd or want_seeds or "stages" in parts:
-        cfg = make_config(name, shape, ep_len, ppo_overrides=args.ppo)
+        cfg = make_config(
+            name, shape, ep_len, ppo_overrides=args.ppo, env_overrides=args.env_override
+        )
         out = _run_part(rows, prepare_ours, name, "ours train chunk", n, cfg)
         if out:
             jobs["ours"], ours_trainer = out
     if want_lfd:
         demos, dnote = load_demos(args.demos, name, env.observation_size, env.action_size,
                                   args.demo_frames)  # fmt: skip
-        cfg = make_config(name, shape, ep_len, ratio=args.lfd_ratio, ppo_overrides=args.ppo)
+        cfg = make_config(
+            name,
+            shape,
+            ep_len,
+            ratio=args.lfd_ratio,
+            ppo_overrides=args.ppo,
+            env_overrides=args.env_override,
+        )
         label = f"ours +LfD r={args.lfd_ratio:g}"
         out = _run_part(rows, prepare_ours, name, label, n, cfg, demos, label, "lfd")
         if out:
             jobs["lfd"], lfd_trainer = out
     if want_seeds:
-        cfg = make_config(name, shape, ep_len, seeds=args.seeds, ppo_overrides=args.ppo)
+        cfg = make_config(
+            name,
+            shape,
+            ep_len,
+            seeds=args.seeds,
+            ppo_overrides=args.ppo,
+            env_overrides=args.env_override,
+        )
         label = f"ours seeds={args.seeds}"
         out = _run_part(rows, prepare_ours, name, label, n, cfg, None, label, "seeds")
         if out:

@@ -155,6 +155,15 @@ def load_demo_frames(config: TrainConfig, env):
     from demoppo_jax.lfd import frames_from_dataset
 
     path = Path(config.lfd.demos) if config.lfd.demos else demos_lib.default_path(config.env)
+    if not path.exists() and not config.lfd.demos:
+        from experiments.make_demos import record_from_shipped, shipped_expert
+
+        expert = shipped_expert(config.env)
+        if expert is not None:
+            print(f"{path} does not exist yet: recording it once, 100 episodes of the shipped "
+                  f"expert {expert} (python -m experiments.make_demos env={config.env} "
+                  f"expert.checkpoint={expert})", flush=True)  # fmt: skip
+            record_from_shipped(config.env, path)
     if not path.exists():
         raise UserError(
             f"lfd.ratio > 0 needs demonstrations but {path} does not exist; make them with "

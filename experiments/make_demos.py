@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import os
 import sys
 import time
 import warnings
@@ -265,6 +266,31 @@ def make_demos(cfg: DictConfig) -> Path:
         f"{time.perf_counter() - t1:.0f}s, expert trained in {train_s:.0f}s)"
     )
     return out
+
+
+def shipped_expert(env_name: str, root: str | os.PathLike = "demos") -> Path | None:
+    """The expert policy that ships for ``env_name`` (``demos/<env>/expert_ppo/policy``), if any."""
+    p = Path(root) / env_name / "expert_ppo" / "policy"
+    return p if p.is_dir() else None
+
+
+def record_from_shipped(env_name: str, out: Path, episodes: int = 100) -> Path:
+    """Records ``episodes`` episodes (the paper's 100) of the shipped expert into ``out``:
+    ``make_demos env=<env> expert.checkpoint=demos/<env>/expert_ppo/policy out=<out>``."""
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    expert = shipped_expert(env_name)
+    if expert is None:
+        raise UserError(f"no shipped expert for {env_name!r} (demos/{env_name}/expert_ppo/policy)")
+    schema.register()
+    overrides = [f"env={env_name}", f"expert.checkpoint={expert}", f"episodes={episodes}",
+                 f"out={out}"]  # fmt: skip
+    if GlobalHydra.instance().is_initialized():  # inside experiments.run (same config dir)
+        return make_demos(compose("make_demos", overrides=overrides))
+    conf = str((Path(__file__).parent / "conf").absolute())
+    with initialize_config_dir(config_dir=conf, version_base="1.3"):
+        return make_demos(compose("make_demos", overrides=overrides))
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -188,8 +188,10 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
                 f"checkpoint in {cfg.resume} belongs to another config; "
                 "mismatching keys: " + "; ".join(mism)
             )
-    demos = load_demo_frames(config, env)
     run_dir = prepare_run_dir(cfg)
+    demos = load_demo_frames(
+        config, env
+    )  # records demos/<env>/expert.npz once if it ships an expert
     try:
         trainer = make_train(config, demos=demos, env=env)
     except ValueError as e:
@@ -393,7 +395,9 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     )
     if first["s"] is not None:
         c = summary["compilation_cache"]
-        how = "" if c is None else f"; compilation cache: {c['hits']} loaded, {c['written']} written"
+        how = (
+            "" if c is None else f"; compilation cache: {c['hits']} loaded, {c['written']} written"
+        )
         print(f"first chunk after {first['s']:.1f} s (compile included{how})")
     if last and "eval/episode_reward" in last.eval_metrics:
         r = last.eval_metrics["eval/episode_reward"]

@@ -147,6 +147,25 @@ def test_bad_inputs_fail_before_writing(tmp_path, extra, match):
     assert not d.exists()
 
 
+def test_missing_default_demos_are_recorded_from_the_shipped_expert(
+    full_run, tmp_path, monkeypatch, capsys
+):
+    """lfd.ratio > 0 without lfd.demos and no demos/<env>/expert.npz: when the env ships an
+    expert (demos/<env>/expert_ppo/policy) the dataset is recorded from it once, then used."""
+    from demoppo_jax import checkpoint as ckpt
+    from demoppo_jax import demos
+
+    ckpt.export_policy(full_run[0], tmp_path / "demos/probe_reach/expert_ppo/policy")
+    monkeypatch.chdir(tmp_path)
+    d = tmp_path / "run"
+    summary = _train(BASE + ["total_steps=64", "lfd.ratio=0.5", f"logging.run_dir={d}"])
+    assert summary["exit_code"] == 0
+    assert "recording it once" in capsys.readouterr().out
+    ds = demos.load(tmp_path / "demos/probe_reach/expert.npz")
+    assert ds.meta["num_episodes"] == 100 and ds.meta["env"] == "probe_reach"
+    assert (d / "summary.json").exists()
+
+
 def test_second_start_loads_the_compilation_cache(tmp_path):
     """Two processes, one cache directory: the first writes the compiled programs, the second
     (an identical run) loads them and compiles none that the first wrote."""
