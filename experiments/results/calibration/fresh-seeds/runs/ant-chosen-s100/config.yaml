@@ -111,8 +111,8 @@ sweep:
     network_precision: null
 num_eval_envs: 4
 num_devices: 1
-resume: null
+resume: runs/calib/ant-chosen-s100
 init_from: null
 overwrite: false
 matmul_precision: highest
-time_limit_s: 2700.0
+time_limit_s: 4000.0
