@@ -324,6 +324,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
             bar.update(config.chunk_epochs * config.steps_per_epoch)
 
     code, error = 0, None
+    print("compiling the training chunk (the first one waits for it) ...", flush=True)
     try:
         state, _ = run_chunks(
             trainer,
