@@ -112,8 +112,18 @@ class RunLogger:
             for w in self._tb:
                 w.close()
 
-    def plot(self, path: Path | None = None) -> Path | None:
-        """Learning curves (eval and train return vs env steps), one line per run."""
+    def method_of(self, r: int) -> str:
+        """Run ``r``'s method: PPO (ratio 0; swept LfD values are inert there) or DemoPPO with
+        its ratio, plus its other swept settings."""
+        ratio, vals = self.ratios[r], self.values[r]
+        if ratio == 0:
+            vals = {k: v for k, v in vals.items() if not k.startswith("lfd.")}
+        name = "PPO" if ratio == 0 else f"DemoPPO ratio {ratio:g}"
+        return name + "".join(f" {k.split('.', 1)[1]}={v}" for k, v in vals.items())
+
+    def plot(self, path: Path | None = None, title: str = "") -> Path | None:
+        """Learning curves vs env steps, training and evaluation return in two panels: per
+        method, the mean over its seeds and the band between their lowest and highest."""
         if not self.rows:
             return None
         import matplotlib
@@ -122,24 +132,35 @@ class RunLogger:
         import matplotlib.pyplot as plt
 
         path = path or self.run_dir / "learning_curve.png"
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+        methods: dict[str, dict[int, int]] = {}  # method -> seed -> its first run
         for r in range(len(self.seeds)):
-            rows = [row for row in self.rows if int(row["run"]) == r]
-            for key, style in (("eval/episode_reward", "-"), ("train/episode_return", ":")):
-                pts = [
-                    (float(row["env_steps"]), float(row[key]))
-                    for row in rows
-                    if row.get(key) not in (None, "") and math.isfinite(float(row[key]))
-                ]
-                if pts:
-                    x, y = np.asarray(pts).T
-                    label = f"{key.split('/')[0]} seed {self.seeds[r]} ratio {self.ratios[r]:g}"
-                    label += "".join(f" {k}={v}" for k, v in self.values[r].items())
-                    ax.plot(x, y, style, label=label)
-        ax.set_xlabel("env steps")
-        ax.set_ylabel("episode return")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+            methods.setdefault(self.method_of(r), {}).setdefault(self.seeds[r], r)
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
+        panels = (("train/episode_return", "training episodes"),
+                  ("eval/episode_reward", "deterministic evaluation"))  # fmt: skip
+        for ax, (key, name) in zip(axes, panels):
+            for i, (label, by_seed) in enumerate(methods.items()):
+                runs, curves = list(by_seed.values()), {}
+                for r in runs:
+                    for row in self.rows:
+                        v = row.get(key)
+                        if int(row["run"]) == r and v not in (None, "") and math.isfinite(float(v)):
+                            curves.setdefault(float(row["env_steps"]), []).append(float(v))
+                if not curves:
+                    continue
+                x = np.array(sorted(curves))
+                ys = [np.asarray(curves[k]) for k in x]
+                mean = np.array([y.mean() for y in ys])
+                ax.plot(x, mean, color=f"C{i}", lw=1.4, label=f"{label} ({len(runs)} seeds)")
+                if len(runs) > 1:
+                    lo, hi = np.array([y.min() for y in ys]), np.array([y.max() for y in ys])
+                    ax.fill_between(x, lo, hi, color=f"C{i}", alpha=0.2, lw=0)
+            ax.set_title(name, fontsize=10)
+            ax.set_xlabel("env steps")
+            ax.grid(alpha=0.3)
+        axes[0].set_ylabel("episode return (mean over seeds; band: min-max)")
+        axes[0].legend(fontsize=7)
+        fig.suptitle(title or self.run_dir.name)
         fig.tight_layout()
         fig.savefig(path, dpi=110)
         plt.close(fig)

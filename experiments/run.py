@@ -354,7 +354,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
             bar.close()
         saver.close()
         logger.close()
-    png = logger.plot() if cfg.logging.plot else None
+    png = logger.plot(title=f"{config.env}: {run_dir.name}") if cfg.logging.plot else None
     last = last_logged["res"]
     status = "interrupted" if stop["signal"] else ("time_limit" if stop["time_limit"] else "done")
     status = "nonfinite" if code == 3 else status

@@ -331,3 +331,29 @@ def test_ppo_copies_in_a_sweep_count_once(tmp_path):
         "DemoPPO (ratio 0.2, coef=0.1)": 0.5, "DemoPPO (ratio 0.2, coef=1.0)": 0.5,
     }  # fmt: skip
     assert "PPO: 3 seeds (0, 1, 2)" in (tmp_path / "out" / "table1.md").read_text()
+
+
+def test_run_learning_curve_groups_runs_by_method(tmp_path, monkeypatch):
+    """A run's learning_curve.png draws one mean line (and band) per method, not one per run:
+    PPO copies of a sweep (ratio 0 beside swept LfD values) are one method, each seed once."""
+    from matplotlib.axes import Axes
+
+    from experiments.logger import RunLogger
+
+    vals = [{"lfd.coef": c} for c in (0.1, 0.1, 1.0, 1.0)] * 2
+    ratios = [0.0] * 4 + [0.2] * 4
+    seeds = [0, 1, 0, 1] * 2
+    lg = RunLogger(tmp_path, seeds, ratios, 10, tensorboard=False, values=vals)
+    assert [lg.method_of(r) for r in (0, 2, 4, 6)] == [
+        "PPO", "PPO", "DemoPPO ratio 0.2 coef=0.1", "DemoPPO ratio 0.2 coef=1.0"
+    ]  # fmt: skip
+    lg.rows = [{"run": str(r), "env_steps": str(10 * e), "train/episode_return": str(r + e),
+                "eval/episode_reward": ""} for r in range(8) for e in (1, 2)]  # fmt: skip
+    lines = []
+    orig = Axes.plot
+    monkeypatch.setattr(
+        Axes, "plot", lambda self, *a, **k: lines.append(k["label"]) or orig(self, *a, **k)
+    )
+    assert lg.plot(title="hopper").exists()
+    assert lines == ["PPO (2 seeds)", "DemoPPO ratio 0.2 coef=0.1 (2 seeds)",
+                     "DemoPPO ratio 0.2 coef=1.0 (2 seeds)"]  # fmt: skip
