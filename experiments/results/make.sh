@@ -37,3 +37,6 @@ report $C/stage2/runs/swimmer-stage2 --out $C/stage2/swimmer
 # and eq. 5 as written (lfd=paper) on the same seeds; ant 3 M steps beside PPO)
 report $C/fresh-seeds/runs $R/fresh-seeds/runs --out $C/fresh-seeds
 report $C/fresh-seeds/runs $R/fresh-seeds/runs --metric eval --out $C/fresh-seeds/eval
+# hopper with a fixed MJX solver budget (1 iteration x 4 line-search steps, Brax's ant/humanoid
+# setting) on fresh seeds 100-104: PPO and calibrated DemoPPO (2-core CPU)
+report $R/solver-budget/runs --out $R/solver-budget
