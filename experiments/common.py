@@ -147,8 +147,9 @@ def use_compilation_cache(path: str | None) -> dict | None:
     return _CACHE_COUNTER.counts
 
 
-def load_demo_frames(config: TrainConfig, env):
-    """Loads and validates the LfD dataset for ``config`` (None when LfD is off)."""
+def load_demo_frames(config: TrainConfig, env, info: dict | None = None):
+    """Loads and validates the LfD dataset for ``config`` (None when LfD is off); ``info`` gets
+    the dataset's path, episodes and expert return."""
     if max(config.ratios) <= 0:
         return None
     from demoppo_jax import demos as demos_lib
@@ -174,4 +175,7 @@ def load_demo_frames(config: TrainConfig, env):
                             action_size=env.action_size)  # fmt: skip
     except demos_lib.DemoDatasetError as e:
         raise UserError(str(e)) from None
+    if info is not None:
+        info.update(path=str(path), episodes=ds.meta.get("num_episodes"),
+                    expert_return=ds.meta.get("return_mean"))  # fmt: skip
     return frames_from_dataset(ds)

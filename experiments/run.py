@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import hydra
+import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
@@ -189,9 +190,8 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
                 "mismatching keys: " + "; ".join(mism)
             )
     run_dir = prepare_run_dir(cfg)
-    demos = load_demo_frames(
-        config, env
-    )  # records demos/<env>/expert.npz once if it ships an expert
+    demo_info: dict = {}  # records demos/<env>/expert.npz once if the env ships an expert:
+    demos = load_demo_frames(config, env, demo_info)
     try:
         trainer = make_train(config, demos=demos, env=env)
     except ValueError as e:
@@ -401,8 +401,18 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         )
         print(f"first chunk after {first['s']:.1f} s (compile included{how})")
     if last and "eval/episode_reward" in last.eval_metrics:
-        r = last.eval_metrics["eval/episode_reward"]
+        r = np.asarray(last.eval_metrics["eval/episode_reward"])
         print(f"final eval return: {r.mean():.2f} ± {r.std():.2f} over {len(r)} run(s)")
+        by_method: dict[str, list[int]] = {}
+        for i in runs:
+            by_method.setdefault(logger.method_of(i), []).append(i)
+        if len(by_method) > 1:
+            for name, idx in by_method.items():
+                v = r[idx]
+                print(f"  {name}: {v.mean():.2f} ± {v.std():.2f} ({len(idx)} runs)")
+        if demo_info.get("expert_return") is not None:
+            print(f"  the demonstrations ({demo_info['path']}, {demo_info['episodes']} episodes) "
+                  f"return {demo_info['expert_return']:.1f} per episode")  # fmt: skip
     summary["exit_code"] = code
     return summary
 
