@@ -148,7 +148,12 @@ def read_config(run_dir: str | Path, step: int | None = None) -> TrainConfig:
     raise CheckpointError(f"no readable checkpoint in {Path(run_dir) / CHECKPOINT_DIR}")
 
 
-def config_mismatch(saved: TrainConfig, current: TrainConfig, ignore=("total_steps",)) -> list[str]:
+# TrainConfig keys a resumed run may change: the training computation stays the same
+RESUMABLE_CHANGES = ("total_steps", "num_eval_envs")
+
+
+def config_mismatch(saved: TrainConfig, current: TrainConfig,
+                    ignore=RESUMABLE_CHANGES) -> list[str]:  # fmt: skip
     """Keys whose values differ between two configs (flattened, dotted), minus ``ignore``."""
     a = flatten(json.loads(json.dumps(saved.to_dict())))
     b = flatten(json.loads(json.dumps(current.to_dict())))
@@ -248,7 +253,7 @@ def load_policy_params(path: str | Path, run: int = 0, step: int | None = None):
     the whole restored batched ``state``."""
     from flax import serialization
 
-    from demoppo_jax.train import make_train  # local: avoid an import cycle
+    from demoppo_jax.train import make_train  # local: the trainer is only needed here
 
     path = Path(path)
     if is_exported_policy(path):

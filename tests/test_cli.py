@@ -79,6 +79,14 @@ def test_resume_equals_uninterrupted(full_run, tmp_path):
             assert a[k] == b[k], (a["epoch"], k, a[k], b[k])
 
 
+def test_resume_may_change_num_eval_envs(tmp_path):
+    """num_eval_envs is run-neutral (RESUME_MUTABLE and checkpoint.RESUMABLE_CHANGES agree)."""
+    d = tmp_path / "r"
+    _train(BASE + ["total_steps=64", f"logging.run_dir={d}"])
+    s = _train(["resume=" + str(d), "total_steps=128", "num_eval_envs=3"])
+    assert s["exit_code"] == 0 and s["epochs"] == 4 and len(_rows(d)) == 4
+
+
 def test_existing_run_dir_is_refused_and_untouched(full_run):
     d, _ = full_run
     before = _snapshot(d)

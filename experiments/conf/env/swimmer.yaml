@@ -1,4 +1,4 @@
 # @package env
 name: swimmer             # registered environment (envs.names())
 episode_length: null  # time limit in env steps; null -> the env's default_config()
-overrides: {}         # env constructor keys, e.g. {ctrl_cost_weight: 0.1}; see envs.default_config("swimmer")
+overrides: {}         # env constructor keys; see envs.default_config("swimmer")
