@@ -15,7 +15,6 @@ class Transition:
     obs: jax.Array  # s_t
     action: jax.Array  # env action in [-1, 1]
     raw_action: jax.Array  # pre-transform sample
-    log_prob: jax.Array  # behaviour log-prob of raw_action
     reward: jax.Array  # r_t (unscaled)
     next_obs: jax.Array  # s_{t+1} before any auto-reset
     termination: jax.Array  # 1 if s_{t+1} is terminal
@@ -30,7 +29,7 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
 
     def step(state: State, k):
         with jax.named_scope("policy"):
-            action, raw, logp = networks.sample(policy_params, normalizer, state.obs, k)
+            action, raw, _ = networks.sample(policy_params, normalizer, state.obs, k)
         with jax.named_scope("env_step"):
             nstate, diverged = env.step_diverged(state, action)
         trunc = nstate.info["truncation"]
@@ -38,7 +37,6 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
             obs=state.obs,
             action=action,
             raw_action=raw,
-            log_prob=logp,
             reward=nstate.reward,
             next_obs=nstate.info["final_obs"],
             termination=nstate.done * (1.0 - trunc),

@@ -192,10 +192,6 @@ class LfDConfig:
     # target for a saturated demo action is atanh(limit) (0.995: 3.0; 1.0: atanh(1 - 1e-6) = 7.25)
     action_limit: float = 1.0
 
-    @property
-    def enabled(self) -> bool:
-        return self.ratio > 0
-
     def validate(self, batch_size: int | None = None) -> None:
         _check_types(self, "lfd.")
         _check(

@@ -213,15 +213,16 @@ def test_lfd_sweep_is_one_vmapped_program(sweep, plain_small):
     # The ratio-0 member runs the same key as plain PPO: with D_p empty it matches it.
     _, _, _, mp = plain_small
     for k, v in _train_metrics(mp).items():
-        np.testing.assert_allclose(m[k][0], v[0], rtol=1e-5, atol=1e-6, err_msg=k)
+        # a few float32 ulps apart at most: the vmapped program fuses differently
+        np.testing.assert_allclose(m[k][0], v[0], rtol=2e-6, atol=1e-6, err_msg=k)
 
 
-def test_lfd_ratio_zero_is_bit_identical_to_plain_ppo(plain_small, reach_demos):
+def test_lfd_ratio_zero_compiles_plain_ppo(plain_small, reach_demos):
+    """lfd.ratio=0 with demos given: make_train drops them and the chunk is plain PPO's program,
+    text for text. (The ratio-0 member of a swept program is compared with plain PPO's numbers
+    in test_lfd_sweep_is_one_vmapped_program.)"""
     cfg = dataclasses.replace(SMALL, lfd=dataclasses.replace(SMALL_LFD, ratio=0.0))
     trainer = make_train(cfg, demos=reach_demos)
-    _, m0, _ = _run(trainer, demos=trainer.demos)
-    _, _, _, mp = plain_small
-    tp = _train_metrics(mp)
-    assert set(_train_metrics(m0)) == set(tp)
-    for k, v in tp.items():
-        assert np.array_equal(m0[k], v, equal_nan=True), k
+    assert trainer.demos is None
+    state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
+    assert trainer.chunk.lower(state, None).as_text() == plain_small[1]
