@@ -3,6 +3,7 @@
 Importing this package registers every environment shipped with demoppo-jax.
 """
 
+import demoppo_jax  # noqa: F401,E402  (imports MJX without its optional-backend messages)
 from envs import brax_envs as _brax_envs  # noqa: F401,E402  (registers ant/hopper/humanoid)
 from envs import inmoov as _inmoov  # noqa: F401,E402
 from envs import jaka as _jaka  # noqa: F401,E402
