@@ -5,7 +5,7 @@
 # re-record anywhere with expert.checkpoint=...), learning curve, metrics, the make_demos log and,
 # when small, the dataset.
 #   usage: T=380 JOBS="hopper-sac ant" bash bench/gpu/experts.sh   (JAKA training: bench/gpu/jaka.sh)
-# Jobs share the GPU by time-slicing: throughput-bound ones (ant, humanoid: done, session 3) starve
+# Jobs share the GPU by time-slicing: throughput-bound ones (ant, humanoid) starve
 # latency-bound ones (hopper's 1000-step sequential rollouts, SAC) - run at most two at once.
 source ${PRELUDE:-bench/gpu/prelude.sh}  # PRELUDE=/dev/null: a CPU dry run with the venv
 T=${T:-380}

@@ -13,7 +13,7 @@
 #   STAGE=9: bench/profile.py on ant and humanoid (device ms and kernels per trainer stage), then
 #            humanoid Brax / ours / ours+LfD
 #   STAGE=10: ant Brax / ours / ours with command buffers for loops, then humanoid Brax / ours /
-#             ours+LfD (session 5 also ran ours with a flat Adam here: no gain, reverted)
+#             ours+LfD (docs/perf-notes.md: a flat Adam here gave no gain)
 #   STAGE=11: hopper paper 5 seeds vs 1, then bench/profile.py on ant and humanoid
 # Each part has its own time limit; throughput.py rewrites its JSON after every finished workload.
 source bench/gpu/prelude.sh

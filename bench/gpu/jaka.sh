@@ -5,8 +5,8 @@
 # are at most 16 MiB; 2048 envs' state is ~23 MB) $OUT/<job>-ckpt.tgz.NN: join them with
 # `tar xzf <job>.tgz -C <dir>; cat <job>-ckpt.tgz.* | tar xz -C <dir>` (RESUME=<dir>: resume= them).
 #   usage: T=130 [U=64 MB=4 N=96] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh
-#   jobs: jaka, jaka-long, jaka-bonus (paper preset, session 5); jaka2k, jaka2k-g995 (2000-step
-#   episodes, Brax-style minibatch PPO, session 7); jaka2k-lfd (jaka2k as DemoPPO, td_positive, on
+#   jobs: jaka, jaka-long, jaka-bonus (paper preset); jaka2k, jaka2k-g995 (2000-step
+#   episodes, Brax-style minibatch PPO); jaka2k-lfd (jaka2k as DemoPPO, td_positive, on
 #   100 scripted episodes recorded first, inside its T); at most two at once (see experts.sh)
 source ${PRELUDE:-bench/gpu/prelude.sh}
 T=${T:-130}
@@ -18,7 +18,7 @@ JOBS=${JOBS:-jaka jaka-long}
 PAPER="preset=paper ppo.num_envs=1024 ppo.unroll_length=$U ppo.num_minibatches=$MB
   ppo.update_epochs=10 epochs_per_chunk=10"
 # Brax-style: many minibatch SGD steps per epoch, no KL stop (PPO on the paper preset was bounded
-# by its number of epochs, session 5); rewards (up to ~19 per step) scaled to ~1
+# by its number of epochs); rewards (up to ~19 per step) scaled to ~1
 BRAX="preset=massive ppo.num_envs=2048 ppo.unroll_length=64 ppo.num_minibatches=32
   ppo.update_epochs=4 ppo.reward_scaling=0.1 epochs_per_chunk=10"
 # per job: episode length and overrides. jaka-long: 500-step episodes, so the button is free
