@@ -2,7 +2,7 @@
 # one, XLA command buffers (CUDA graphs) with WHILE/CONDITIONAL nodes, humanoid, and the host's
 # CPU. One process per variant, one after another (processes side by side time-slice the GPU).
 #   usage: bash bench/gpu/paper_speed.sh            # ~8 minutes; rows in $OUT/paper_speed.json
-#          QUICK=1 bash bench/gpu/paper_speed.sh    # ~5 minutes: the first four variants
+#          QUICK=1 bash bench/gpu/paper_speed.sh    # ~5 minutes: the first five variants
 source ${PRELUDE:-bench/gpu/prelude.sh}
 OUT=${OUT:-/tmp/paper-speed}; mkdir -p $OUT
 J=$OUT/paper_speed.json
@@ -14,6 +14,7 @@ ps --env hopper --runs 10 --label "solver 4 it. x 50 ls (Brax)"
 ps --env hopper --runs 10,50 $FAST --label "solver 1 it. x 4 ls"
 XLA_FLAGS=$CB ps --env hopper --runs 10 $FAST --label "1 x 4 + command buffers"
 ps --env humanoid --runs 10 --label "solver 1 x 4 (Brax)"
+JAX_PLATFORMS=cpu ps --env hopper --runs 1 $FAST --label "host CPU, 1 x 4"
 [ -n "${QUICK:-}" ] && exit 0
 XLA_FLAGS=$CB ps --env hopper --runs 10 --label "4 x 50 + command buffers"
 XLA_FLAGS=$CB ps --env humanoid --runs 10 --label "1 x 4 + command buffers"
