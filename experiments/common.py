@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -36,8 +37,33 @@ def run_compose_app(config_name: str, fn, argv: list[str] | None = None):
         fail(str(e))
     except Exception as e:  # Hydra/OmegaConf override errors
         if type(e).__module__.startswith(("hydra", "omegaconf")):
-            fail(str(e).splitlines()[0])
+            fail(hydra_error_line(e))
         raise
+
+
+def hydra_error_line(e: Exception) -> str:
+    """One line for a Hydra/OmegaConf composition error: what was wrong and what is allowed."""
+    text = "\n".join(str(x) for x in (e, e.__cause__) if x is not None)
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    msg = lines[0].rstrip(".") if lines else type(e).__name__
+    if "Available options" in text:  # a missing group option: Hydra lists them, tab-indented
+        block = text.split("Available options", 1)[1].split("Config search path")[0]
+        options = [ln.strip() for ln in block.splitlines() if ln.startswith("\t")]
+        return f"{msg}; valid: {', '.join(options)}"
+    key = next((ln for ln in lines if ln.startswith("Key '") and " not in '" in ln), None)
+    if key:  # an unknown key of a structured group: name the group's keys
+        from experiments import schema
+
+        name = key.split(" not in '")[1].rstrip("'")
+        node = getattr(schema, name, None)
+        valid = [f.name for f in dataclasses.fields(node)] if dataclasses.is_dataclass(node) else []
+        return f"{msg}: {key}" + (f"; valid: {', '.join(valid)}" if valid else "")
+    cause = [
+        ln
+        for ln in lines[1:]
+        if not ln.startswith(("full_key", "object_type", "reference_type", "Set the environment"))
+    ]
+    return f"{msg}: {cause[0]}" if cause else msg
 
 
 class _PipeSafe:

@@ -27,6 +27,7 @@ from experiments.common import (
     fail,
     load_demo_frames,
     protect_stdout,
+    run_compose_app,
     set_precision,
     use_compilation_cache,
 )
@@ -417,6 +418,18 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     return summary
 
 
+def cli(argv: list[str] | None = None) -> None:
+    """``python -m experiments.run KEY=VALUE ...``: bad input is one ``error:`` line, exit 2.
+    Hydra's own flags (``--cfg job``, ``--help``, ``-m``) go to Hydra's entry point."""
+    argv = sys.argv[1:] if argv is None else argv
+    if any(a.startswith("-") for a in argv):
+        return main()
+    protect_stdout()
+    summary = run_compose_app("config", lambda cfg: train(cfg, overrides=argv), argv)
+    if summary["exit_code"]:
+        raise SystemExit(summary["exit_code"])
+
+
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     protect_stdout()
@@ -429,4 +442,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    cli()

@@ -145,8 +145,7 @@ def to_train_config(cfg: DictConfig) -> TrainConfig:
     ppo = {k: v for k, v in c["ppo"].items() if k != "preset"}
     ppo["policy_hidden"] = tuple(ppo["policy_hidden"])
     ppo["value_hidden"] = tuple(ppo["value_hidden"])
-    names = {f.name for f in dataclasses.fields(PPOConfig)}
-    assert set(ppo) == names, set(ppo) ^ names
+    _known("ppo", ppo, PPOConfig)
     return TrainConfig(
         env=c["env"]["name"],
         env_overrides=tuple(sorted((k, _tuple(v)) for k, v in c["env"]["overrides"].items())),
@@ -166,8 +165,19 @@ def to_train_config(cfg: DictConfig) -> TrainConfig:
         num_eval_envs=c["num_eval_envs"],
         num_devices=c["num_devices"],
         ppo=PPOConfig(**ppo),
-        lfd=LfDConfig(**c["lfd"]),
+        lfd=LfDConfig(**_known("lfd", c["lfd"], LfDConfig)),
     )
+
+
+def _known(group: str, values: dict, cls) -> dict:
+    """``values`` when every key is a field of ``cls``; else a ConfigError naming the bad key."""
+    from demoppo_jax.config import ConfigError
+
+    fields = [f.name for f in dataclasses.fields(cls)]
+    bad = sorted(set(values) - set(fields))
+    if bad:
+        raise ConfigError(f"unknown key {group}.{bad[0]}; valid {group} keys: {', '.join(fields)}")
+    return values
 
 
 def _tuple(v):

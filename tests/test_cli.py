@@ -6,6 +6,7 @@ import csv
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -209,6 +210,26 @@ def test_sweep_runs_as_one_program_and_logs_each_runs_values(tmp_path):
     assert _train(["resume=" + str(d), "total_steps=128"])["epochs"] == 4  # swept state restored
     assert [r["ppo.clip_eps"] for r in _rows(d) if r["epoch"] == "4"] == ["0.1", "0.1", "0.3",
                                                                          "0.3"] * 2  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "argv,match",
+    [
+        (["env=antt"], r"Could not find 'env/antt'; valid: ant, hopper, humanoid"),
+        (["lfd.ratoi=0.2"], r"Key 'ratoi' not in 'LfDSchema'; valid: ratio, demos"),
+        (["+lfd.ratoi=0.2"], r"unknown key lfd.ratoi; valid lfd keys: ratio, demos"),
+        (["seeds=abc"], r"seeds=abc: Value 'abc' of type 'str' could not be converted"),
+    ],
+)
+def test_cli_bad_input_is_one_error_line_exit_2(argv, match, capsys):
+    with pytest.raises(SystemExit) as exc:
+        run_cli.cli(
+            argv + ["env=probe_reach"] * (argv != ["env=antt"]) + ["compilation_cache_dir=null"]
+        )
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    assert re.search(match, err[0]), err[0]
 
 
 def test_typo_and_wrong_type_fail_at_compose():
