@@ -168,7 +168,8 @@ class LfDConfig:
     H = 0.9-quantile, off after 100 epochs) is the `lfd=paper` group.
     """
 
-    ratio: float = 0.0  # demo frames sampled per epoch as a fraction of |E|; 0 disables LfD
+    # demo frames sampled per epoch as a fraction of |E|; 0 = plain PPO (paper 0.2; calibrated 0.4)
+    ratio: float = 0.0
     demos: str | None = None  # dataset path; None -> demos/<env>/expert.npz
     num_clusters: int = 8  # K for the K-means over E's observations
     num_action_clusters: int | None = None  # K for E's actions; None -> num_clusters
@@ -184,7 +185,9 @@ class LfDConfig:
     advantage: str = "constant"  # D_p advantage: td (critic 1-step TD) | td_positive | constant
     advantage_constant: float = 1.0  # advantage given to every D_p frame in 'constant' mode
     coef: float = 1.0  # weight of the D_p term in the policy loss
-    term: str = "separate"  # form of the D_p term (TERMS)
+    # form of the D_p term (TERMS): unclipped (eq. 5, inside PPO's loss) | clipped (PPO's
+    # surrogate vs pi_old) | separate (own steps after PPO's, own Adam state and KL budget)
+    term: str = "separate"
     # share of the demo frames (the last ones, whole episodes when recorded in order) never
     # sampled for D_p: lfd/holdout_logprob is the policy's mean log-likelihood on them
     holdout: float = 0.02

@@ -49,6 +49,7 @@ def hydra_error_line(e: Exception) -> str:
     if "Available options" in text:  # a missing group option: Hydra lists them, tab-indented
         block = text.split("Available options", 1)[1].split("Config search path")[0]
         options = [ln.strip() for ln in block.splitlines() if ln.startswith("\t")]
+        options = [o for o in options if not o.startswith("_")]  # internal (env/_schema)
         return f"{msg}; valid: {', '.join(options)}"
     key = next((ln for ln in lines if ln.startswith("Key '") and " not in '" in ln), None)
     if key:  # an unknown key of a structured group: name the group's keys

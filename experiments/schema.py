@@ -1,12 +1,15 @@
 """Structured-config schemas for the Hydra CLI: a misspelt key or a wrong type fails loudly.
 
-The schema mirrors ``demoppo_jax.config`` (the frozen dataclasses the library receives);
-``to_train_config`` converts a resolved Hydra config into a ``TrainConfig``.
+The ``ppo`` and ``lfd`` schemas are generated from ``demoppo_jax.config`` (the frozen dataclasses
+the library receives, where every default and its meaning is written once); the YAML groups
+carry only what they change. ``to_train_config`` converts a resolved config into a
+``TrainConfig``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import typing
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,63 +42,36 @@ class SweepSchema:
     ppo: Any = field(default_factory=PPOSweepSchema)
 
 
+_TRAIN = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
+
+
+def _schema_of(name: str, config_cls, first: tuple = ()) -> type:
+    """A structured-config schema with ``config_cls``'s fields, types and defaults (the library
+    dataclass is the one place they are written); tuples become lists for OmegaConf."""
+    hints = typing.get_type_hints(config_cls)
+    fields = list(first)
+    for f in dataclasses.fields(config_cls):
+        t = hints[f.name]
+        if typing.get_origin(t) is tuple:
+            fields.append((f.name, list[typing.get_args(t)[0]],
+                           field(default_factory=lambda d=f.default: list(d))))  # fmt: skip
+        else:
+            fields.append((f.name, t, field(default=f.default)))
+    return dataclasses.make_dataclass(name, fields)
+
+
 @dataclass
 class EnvSchema:
     name: str = MISSING  # registered env (envs.names())
-    episode_length: int | None = None  # time limit; null -> the env's default
+    episode_length: int | None = _TRAIN["episode_length"]  # time limit; null -> the env's default
     overrides: dict[str, Any] = field(default_factory=dict)  # env config keys (envs.default_config)
     # |obs| above it, or a non-finite obs/reward, ends the episode as diverged; null = off
-    diverged_obs_limit: float | None = 1e6
+    diverged_obs_limit: float | None = _TRAIN["diverged_obs_limit"]
 
 
-@dataclass
-class PPOSchema:
-    preset: str = "paper"  # name of the preset this group came from (informational)
-    num_envs: int = 4
-    unroll_length: int = 1000
-    num_minibatches: int = 1
-    update_epochs: int = 40
-    policy_lr: float = 3e-4
-    value_lr: float = 1e-3
-    gamma: float = 0.99
-    gae_lambda: float = 0.97
-    clip_eps: float = 0.2
-    target_kl: float = 0.01
-    entropy_coef: float = 0.0
-    max_grad_norm: float = 0.5
-    reward_scaling: float = 1.0
-    normalize_observations: bool = True
-    obs_clip: float | None = None
-    normalize_advantages: bool = True
-    policy_hidden: list[int] = field(default_factory=lambda: [64, 64])
-    value_hidden: list[int] = field(default_factory=lambda: [64, 64])
-    activation: str = "tanh"
-    action_transform: str = "clip"
-    init_log_std: float = -0.5
-    network_precision: str = "default"  # MLP matmuls: default (TF32 on GPUs) | high | highest
-
-
-@dataclass
-class LfDSchema:
-    ratio: float = 0.0
-    demos: str | None = None
-    num_clusters: int = 8
-    num_action_clusters: int | None = None
-    threshold_mode: str = "quantile"
-    threshold: float = 1.0
-    kmeans_iters: int = 25
-    kmeans_tol: float = 1e-4
-    kmeans_init: str = "kmeans++"
-    kmeans_max_points: int = 8192
-    stop_epoch: int = 1_000_000
-    schedule: str = "constant"
-    decay: float = 0.97
-    advantage: str = "constant"
-    advantage_constant: float = 1.0
-    coef: float = 1.0
-    term: str = "separate"
-    holdout: float = 0.02
-    action_limit: float = 1.0
+# ``preset``: the name of the preset group this ``ppo`` came from (informational)
+PPOSchema = _schema_of("PPOSchema", PPOConfig, first=(("preset", str, field(default="paper")),))
+LfDSchema = _schema_of("LfDSchema", LfDConfig)
 
 
 @dataclass
@@ -114,14 +90,14 @@ class RunSchema:
     ppo: PPOSchema = field(default_factory=PPOSchema)
     lfd: LfDSchema = field(default_factory=LfDSchema)
     logging: LoggingSchema = field(default_factory=LoggingSchema)
-    total_steps: int = 200_000
-    epochs_per_chunk: int = 5
-    seed: int = 0
-    seeds: int = 1
+    total_steps: int = _TRAIN["total_steps"]
+    epochs_per_chunk: int = _TRAIN["epochs_per_chunk"]
+    seed: int = _TRAIN["seed"]
+    seeds: int = _TRAIN["seeds"]
     lfd_sweep: list[float] = field(default_factory=list)
     sweep: SweepSchema = field(default_factory=SweepSchema)
-    num_eval_envs: int = 4
-    num_devices: int = 1
+    num_eval_envs: int = _TRAIN["num_eval_envs"]
+    num_devices: int = _TRAIN["num_devices"]
     resume: str | None = None  # run dir to continue
     # warm start a new run: networks from a run dir (policy, value, normaliser) or an exported
     # policy (policy, normaliser); env, episode length and PPO settings may differ
@@ -137,6 +113,8 @@ class RunSchema:
 def register() -> None:
     cs = ConfigStore.instance()
     cs.store(name="run_schema", node=RunSchema)
+    # env/_schema: the typed env keys for every env file (make_demos and evaluate use env/ too)
+    cs.store(group="env", name="_schema", node=EnvSchema)
 
 
 def to_train_config(cfg: DictConfig) -> TrainConfig:

@@ -1,4 +1,6 @@
 # @package env
+defaults:
+  - _schema  # episode_length, overrides, diverged_obs_limit (experiments/schema.py, EnvSchema)
+  - _self_
 name: jaka             # registered environment (envs.names())
-episode_length: null  # time limit in env steps; null -> the env's default_config()
-overrides: {}         # env constructor keys; see envs.default_config("jaka")
+# env.overrides: constructor keys, envs.default_config("jaka")

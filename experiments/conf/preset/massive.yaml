@@ -7,7 +7,6 @@ num_envs: 4096
 unroll_length: 80
 num_minibatches: 32
 update_epochs: 4
-policy_lr: 3.0e-4
 value_lr: 3.0e-4          # Brax uses one learning rate for both
 gamma: 0.97               # Brax Ant discount
 gae_lambda: 0.95          # Brax default
@@ -16,13 +15,10 @@ target_kl: 0.0            # off, as in Brax (set e.g. 0.01 to enable early stopp
 entropy_coef: 1.0e-2      # Brax Ant
 max_grad_norm: 1.0
 reward_scaling: 10.0      # Brax Ant
-normalize_observations: true
 obs_clip: 10.0            # |normalised obs| <= 10 (not in Brax): a feature constant so far (std
                           # clamped at 1e-6) normalises to ~1e5 when it first changes
-normalize_advantages: true
 policy_hidden: [32, 32, 32, 32]          # Brax PPO defaults
 value_hidden: [256, 256, 256, 256, 256]
 activation: swish
 action_transform: tanh    # Brax squashes with tanh
 init_log_std: 0.0
-network_precision: default  # policy/value MLP matmuls (TF32 on GPUs); physics: matmul_precision
