@@ -839,37 +839,23 @@ def bench_env(name: str, num_envs: int | None, args, save=None) -> list[dict]:
     want_lfd = "lfd" in parts and args.lfd_ratio > 0
     want_seeds = "seeds" in parts and args.seeds > 1
     lfd_trainer, ours_trainer, dnote = None, None, ""
+    config_of = functools.partial(make_config, name, shape, ep_len, ppo_overrides=args.ppo,
+                                  env_overrides=args.env_override)  # fmt: skip
     if "ours" in parts or want_lfd or want_seeds or "stages" in parts:
-        cfg = make_config(
-            name, shape, ep_len, ppo_overrides=args.ppo, env_overrides=args.env_override
-        )
+        cfg = config_of()
         out = _run_part(rows, prepare_ours, name, "ours train chunk", n, cfg)
         if out:
             jobs["ours"], ours_trainer = out
     if want_lfd:
         demos, dnote = load_demos(args.demos, name, env.observation_size, env.action_size,
                                   args.demo_frames)  # fmt: skip
-        cfg = make_config(
-            name,
-            shape,
-            ep_len,
-            ratio=args.lfd_ratio,
-            ppo_overrides=args.ppo,
-            env_overrides=args.env_override,
-        )
+        cfg = config_of(ratio=args.lfd_ratio)
         label = f"ours +LfD r={args.lfd_ratio:g}"
         out = _run_part(rows, prepare_ours, name, label, n, cfg, demos, label, "lfd")
         if out:
             jobs["lfd"], lfd_trainer = out
     if want_seeds:
-        cfg = make_config(
-            name,
-            shape,
-            ep_len,
-            seeds=args.seeds,
-            ppo_overrides=args.ppo,
-            env_overrides=args.env_override,
-        )
+        cfg = config_of(seeds=args.seeds)
         label = f"ours seeds={args.seeds}"
         out = _run_part(rows, prepare_ours, name, label, n, cfg, None, label, "seeds")
         if out:
