@@ -18,9 +18,7 @@ import argparse
 import dataclasses
 import json
 import os
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import jax
@@ -30,34 +28,24 @@ import throughput as tp  # noqa: E402
 
 
 def time_runs(env_name: str, runs: int, env_overrides: dict, repeats: int) -> dict:
-    from demoppo_jax.train import make_train
-
+    """``throughput.prepare_ours``'s timing of one-epoch chunks, as per-run and total rates."""
     env, note = tp.resolve_env(env_name, env_overrides)
     if env is None:
         raise SystemExit(note)
     shape = dataclasses.replace(tp.preset_shape("paper", env_name), chunk_epochs=1)
     cfg = tp.make_config(env_name, shape, int(env.episode_length), seeds=runs,
                          env_overrides=env_overrides)  # fmt: skip
-    trainer = make_train(cfg)
-    state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
-    tp._block(state)
-    compiled, lower_s, compile_s = tp._time_aot(trainer.chunk, state, trainer.demos)
-    t0 = time.perf_counter()
-    state, m = compiled(state, trainer.demos)
-    tp._block((state, m))
-    first_s = time.perf_counter() - t0
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        state, m = compiled(state, trainer.demos)
-        tp._block((state, m))
-        times.append(time.perf_counter() - t0)
-    epoch_s = statistics.median(times)
-    per_run = cfg.steps_per_epoch / epoch_s
-    step_ms = 1e3 * epoch_s / shape.unroll_length
+    job, _ = tp.prepare_ours(cfg)
+    tp.run_interleaved([job], repeats)
+    if job.error:
+        raise SystemExit(job.error)
+    row = job.finish(job.times)
+    per_run = cfg.steps_per_epoch / row["epoch_s"]
     return {"env": env_name, "runs": runs, "env_overrides": env_overrides,
-            "lower_s": lower_s, "compile_s": compile_s, "first_call_s": first_s,
-            "epoch_s": epoch_s, "epoch_times": times, "ms_per_env_step": step_ms,
+            "lower_s": row["lower_s"], "compile_s": row["xla_compile_s"],
+            "first_call_s": row["first_call_s"], "epoch_s": row["epoch_s"],
+            "epoch_times": row["chunk_s_all"],
+            "ms_per_env_step": 1e3 * row["epoch_s"] / shape.unroll_length,
             "steps_per_s_per_run": per_run, "steps_per_s_total": per_run * runs}  # fmt: skip
 
 
