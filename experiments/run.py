@@ -37,6 +37,10 @@ schema.register()
 # Keys a resumed run may change: they do not alter the training computation.
 RESUME_MUTABLE = ("total_steps", "logging.", "resume", "overwrite", "num_eval_envs", "time_limit_s",
                   "compilation_cache_dir")  # fmt: skip
+# of those, the top-level settings this command's value replaces the saved one for
+RESUME_TAKEN = tuple(
+    k for k in RESUME_MUTABLE if not k.endswith(".") and k not in ("resume", "overwrite")
+)
 RUN_MARKERS = ("config.yaml", "metrics.csv", "checkpoints")
 MIN_FREE_BYTES = 200 * 2**20
 
@@ -79,7 +83,7 @@ def resolve_resume(cfg: DictConfig, overrides: list[str]) -> DictConfig:
             f"resume={run_dir}: the run was trained with a different config; mismatching keys: "
             + "; ".join(bad)
         )
-    for k in ("total_steps", "num_eval_envs", "time_limit_s", "compilation_cache_dir"):
+    for k in RESUME_TAKEN:
         if k in touched:
             saved[k] = cfg[k]
     for k in b:
