@@ -148,13 +148,16 @@ def to_train_config(cfg: DictConfig) -> TrainConfig:
 
 
 def _known(group: str, values: dict, cls) -> dict:
-    """``values`` when every key is a field of ``cls``; else a ConfigError naming the bad key."""
+    """``values`` when its keys are exactly ``cls``'s fields; an unknown one is the user's
+    ConfigError, a missing one a schema bug."""
     from demoppo_jax.config import ConfigError
 
     fields = [f.name for f in dataclasses.fields(cls)]
     bad = sorted(set(values) - set(fields))
     if bad:
         raise ConfigError(f"unknown key {group}.{bad[0]}; valid {group} keys: {', '.join(fields)}")
+    missing = sorted(set(fields) - set(values))
+    assert not missing, f"{group} schema lacks {missing}"
     return values
 
 
