@@ -1,7 +1,7 @@
 # Paper-preset runs on the device host's CPU cores, one process per run (seed x lfd.ratio).
-# At 4 envs per run a run's wall-clock is one MJX step's latency times 250 k steps per 1 M, and
-# that latency is lower on a CPU core than on the GPU (BENCHMARKS.md, paper preset), while a
-# vmapped program spreads poorly over cores: separate processes use all 16.
+# At 4 envs per run a run's wall-clock is one MJX step's latency times 250 k steps per 1 M, so
+# a wide device gains nothing unless many runs share a program, while a vmapped program spreads
+# poorly over CPU cores: separate processes use all 16.
 # Demonstrations are recorded first, on the CPU (deterministic, so a resumed call records the
 # same file: its sha256 is printed each call). Each run stops at T s (time_limit_s, a checkpoint
 # at a chunk boundary); $OUT/$JOB.tgz holds every run directory with its newest checkpoint, so the
