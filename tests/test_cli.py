@@ -182,11 +182,14 @@ def test_second_start_loads_the_compilation_cache(tmp_path):
     args = [a for a in BASE if not a.startswith("compilation_cache_dir")]
     args += ["total_steps=64", f"compilation_cache_dir={cache}"]
     repo = Path(run_cli.__file__).parents[1]
+    # every program is written, not only those that took > 1 s to compile (JAX's default): a
+    # program near that threshold would otherwise be written by whichever start compiled it slower
+    env = {**os.environ, "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
     seen = []
     for i in range(2):
         d = tmp_path / f"run{i}"
         cmd = [sys.executable, "-m", "experiments.run", *args, f"logging.run_dir={d}"]
-        subprocess.run(cmd, cwd=repo, check=True, capture_output=True, timeout=900)
+        subprocess.run(cmd, cwd=repo, env=env, check=True, capture_output=True, timeout=900)
         seen.append(json.loads((d / "summary.json").read_text())["compilation_cache"])
     assert seen[0]["dir"] == str(cache) and seen[0]["hits"] == 0 and seen[0]["written"] >= 1
     assert seen[1]["written"] == 0 and seen[1]["hits"] >= seen[0]["written"], seen
