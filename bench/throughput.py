@@ -12,7 +12,7 @@ Parts (``--parts``, all by default):
                time, first call, then the median steady-state chunk time.
 * ``lfd``      our trainer with ``lfd.ratio > 0`` (synthetic ``DemoFrames`` unless ``--demos``),
                epoch time LfD on vs off, plus standalone jitted ``kmeans.kmeans`` (obs and
-               actions, on the trainer's K-means sample size) and ``lfd.build_dp_batch``.
+               actions, on the trainer's K-means sample size) and the kmeans method's D_p batch.
 * ``seeds``    our trainer with ``seeds=N`` vmapped vs 1 seed (target: N=5 costs <= 2x).
 * ``stages``   (opt-in, not in the default) one epoch of our trainer (and of the LfD one when
                ``lfd`` is asked too) timed whole and stage by stage: rollout, normaliser+GAE,
@@ -471,7 +471,7 @@ def prepare_ours(config, demos=None, label: str = "ours train chunk", part: str 
 
 
 def synthetic_demos(obs_size: int, action_size: int, num_frames: int, seed: int = 0):
-    from demoppo_jax.lfd import DemoFrames
+    from demoppo_jax.guidance.base import DemoFrames
 
     k = jax.random.split(jax.random.PRNGKey(seed), 4)
     return DemoFrames(
@@ -488,16 +488,10 @@ def load_demos(path: str | None, name: str, obs_size: int, action_size: int, num
     if path:
         try:
             from demoppo_jax import demos as demos_mod
-            from demoppo_jax.lfd import DemoFrames
+            from demoppo_jax.guidance.base import frames_from_dataset
 
             ds = demos_mod.load(path, env=name, obs_size=obs_size, action_size=action_size)
-            frames = DemoFrames(
-                obs=jnp.asarray(ds.obs, jnp.float32),
-                next_obs=jnp.asarray(ds.next_obs, jnp.float32),
-                action=jnp.asarray(ds.action, jnp.float32),
-                reward=jnp.asarray(ds.reward, jnp.float32),
-                terminated=jnp.asarray(ds.terminated, jnp.float32),
-            )
+            frames = frames_from_dataset(ds)
             return frames, f"demos {path} ({frames.obs.shape[0]} frames)"
         except Exception as e:
             note = f"--demos not usable ({type(e).__name__}: {e}); synthetic used"
@@ -523,9 +517,10 @@ def _time_calls(fn, args: tuple, calls: int) -> tuple[Any, float, float]:
 
 
 def bench_kmeans(trainer, state, repeats: int, name: str, num_envs: int):
-    """Standalone jitted K-means (obs, actions) and build_dp_batch on the trainer's sizes."""
-    from demoppo_jax import kmeans as km
-    from demoppo_jax import lfd
+    """Standalone jitted K-means (obs, actions) and the kmeans method's D_p batch on the
+    trainer's sizes."""
+    from demoppo_jax.guidance import kmeans as km
+    from demoppo_jax.guidance.base import EpochContext
 
     cfg, pcfg, net = trainer.config.lfd, trainer.config.ppo, trainer.networks
     n = pcfg.batch_size
@@ -578,18 +573,23 @@ def bench_kmeans(trainer, state, repeats: int, name: str, num_envs: int):
     vp = jax.tree.map(first, state.value_params)
     norm = jax.tree.map(first, state.normalizer)
 
+    pp = jax.tree.map(first, state.policy_params)
+    method = km.KMeansGuidance(cfg, net, trainer.dp_capacity)
+
     def dp(key, vp, norm, e_obs, e_act, demos):
-        return lfd.build_dp_batch(
-            key, cfg, net, vp, norm, e_obs, e_act, demos, trainer.dp_capacity,
-            jnp.asarray(cfg.ratio, jnp.float32), jnp.zeros(()), jnp.ones(()),
-            pcfg.gamma, pcfg.reward_scaling,
+        ctx = EpochContext(
+            key=key, epoch=jnp.zeros((), jnp.int32), ratio=jnp.asarray(cfg.ratio, jnp.float32),
+            e_obs=e_obs, e_action=e_act, e_advantage=jnp.zeros((n,)), e_td=jnp.zeros((n,)),
+            policy_params=pp, value_params=vp, normalizer=norm, demos=demos,
+            gamma=pcfg.gamma, reward_scaling=pcfg.reward_scaling,
         )  # fmt: skip
+        return method.batch(ctx)
 
     _, med, comp = time_fn(jax.jit(dp), ks[3], vp, norm, e_obs, e_act, trainer.demos)
     rows.append(
         {
             "env": name,
-            "what": "lfd.build_dp_batch",
+            "what": "kmeans D_p batch",
             "part": "lfd",
             "num_envs": num_envs,
             "steps_per_s": None,

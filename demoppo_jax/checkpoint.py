@@ -274,8 +274,7 @@ def load_policy_params(path: str | Path, run: int = 0, step: int | None = None):
     if not (isinstance(run, int) and 0 <= run < config.num_runs):
         raise CheckpointError(f"run={run!r} is out of range: {path} holds {config.num_runs} run(s)")
     trainer = make_train(_without_lfd(config))
-    abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
-    state, _, _ = restore(path, abstract, step)
+    state, _, _ = restore(path, saved_state_shape(config, trainer), step)
     epoch = int(state.epoch[run])
     info = {"epoch": epoch, "train_steps": epoch * config.steps_per_epoch, "state": state}
     pp = jax.tree.map(lambda x: x[run], state.policy_params)
@@ -331,6 +330,24 @@ def load_policy(path: str | Path, run: int = 0, step: int | None = None):
 def policy_fn(trainer, policy_params, normalizer):
     """Jitted deterministic policy obs -> action in [-1, 1] (the Gaussian mean, transformed)."""
     return jax.jit(lambda obs: trainer.networks.deterministic(policy_params, normalizer, obs))
+
+
+def saved_state_shape(config: TrainConfig, trainer):
+    """The batched state tree a run of ``config`` saved (``jax.eval_shape``): with LfD on it
+    holds what the method keeps (separate-step Adam state, BC losses), so it is shaped by a
+    trainer of ``config`` itself, given stand-in demo frames (``trainer`` is its LfD-free twin)."""
+    if max(config.ratios) <= 0:
+        return jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
+    import jax.numpy as jnp
+
+    from demoppo_jax.guidance.base import DemoFrames
+    from demoppo_jax.train import make_train
+
+    env = trainer.env
+    obs, one = jnp.zeros((1, env.observation_size)), jnp.zeros((1,))
+    stand_in = DemoFrames(obs, obs, jnp.zeros((1, env.action_size)), one, one)
+    lfd_trainer = make_train(config, demos=stand_in, env=env)
+    return jax.eval_shape(lfd_trainer.init_runs, lfd_trainer.run_keys(), lfd_trainer.run_ratios())
 
 
 def _without_lfd(config: TrainConfig) -> TrainConfig:

@@ -63,6 +63,7 @@ TERMS = ("unclipped", "clipped", "separate")
 SWEEPABLE = (
     "lfd.ratio", "lfd.threshold", "lfd.coef", "lfd.stop_epoch", "lfd.decay",
     "lfd.advantage", "lfd.advantage_constant", "lfd.term", "lfd.action_limit",
+    "lfd.dapg_lambda0", "lfd.dapg_lambda1",
     "ppo.policy_lr", "ppo.value_lr", "ppo.gamma", "ppo.gae_lambda", "ppo.clip_eps",
     "ppo.target_kl", "ppo.entropy_coef", "ppo.reward_scaling",
 )  # fmt: skip
@@ -160,7 +161,8 @@ class PPOConfig:
 
 @dataclasses.dataclass(frozen=True)
 class LfDConfig:
-    """Demonstration guidance (paper section III): K-means over E, D_p selection, eq. 5 term.
+    """Demonstration guidance: the paper's (section III: K-means over E, D_p selection, eq. 5
+    term) or a baseline (``method``; demoppo_jax/guidance/).
 
     Defaults: chosen by the calibration sweeps (experiments/results/calibration/): separate D_p
     steps with a constant advantage, H = the largest of E's own distances, guidance for the whole
@@ -171,6 +173,10 @@ class LfDConfig:
     # demo frames sampled per epoch as a fraction of |E|; 0 = plain PPO (paper 0.2; calibrated 0.4)
     ratio: float = 0.0
     demos: str | None = None  # dataset path; None -> demos/<env>/expert.npz
+    # kmeans (the paper's D_p selection) | bc_init (behaviour cloning, then PPO; any ratio > 0
+    # turns it on) | dapg (every sampled frame, weight lambda0 lambda1^epoch) | bc_aux (PPO + a
+    # decaying BC term: coef * decay^epoch)
+    method: str = "kmeans"
     num_clusters: int = 8  # K for the K-means over E's observations
     num_action_clusters: int | None = None  # K for E's actions; None -> num_clusters
     threshold_mode: str = "quantile"  # quantile: H = q-quantile of E's own distances; absolute
@@ -181,7 +187,7 @@ class LfDConfig:
     kmeans_max_points: int = 8192  # K-means runs on a uniform subsample of E of at most this size
     stop_epoch: int = 1_000_000  # guidance off from this epoch on (paper: "after several")
     schedule: str = "constant"  # ratio schedule while on: constant | linear | exponential
-    decay: float = 0.97  # per-epoch factor of the exponential schedule
+    decay: float = 0.97  # per-epoch factor: of the exponential schedule; of bc_aux's term weight
     advantage: str = "constant"  # D_p advantage: td (critic 1-step TD) | td_positive | constant
     advantage_constant: float = 1.0  # advantage given to every D_p frame in 'constant' mode
     coef: float = 1.0  # weight of the D_p term in the policy loss
@@ -194,6 +200,17 @@ class LfDConfig:
     # demo actions clipped to +-this before the policy's inverse transform: a tanh policy's
     # target for a saturated demo action is atanh(limit) (0.995: 3.0; 1.0: atanh(1 - 1e-6) = 7.25)
     action_limit: float = 1.0
+    # behaviour-cloning pre-training (bc_init always; other methods when bc_pretrain): Adam
+    # steps, frames per step, step size (mjrl's BC: 1e-3) of the policy mean's squared error
+    bc_pretrain: bool = False
+    bc_steps: int = 2000
+    bc_batch: int = 256
+    bc_lr: float = 1e-3
+    # dapg: w = dapg_lambda0 * dapg_lambda1^epoch (hand_dapg's published 0.01, 0.95), times E's
+    # largest advantage in the paper's form (dapg_weight=paper) or not, as mjrl's code (code)
+    dapg_lambda0: float = 0.01
+    dapg_lambda1: float = 0.95
+    dapg_weight: str = "paper"
 
     def validate(self, batch_size: int | None = None) -> None:
         _check_types(self, "lfd.")
@@ -261,6 +278,25 @@ class LfDConfig:
         _check(
             0.0 < self.action_limit <= 1.0,
             f"lfd.action_limit must be in (0, 1], got {self.action_limit!r}",
+        )
+        from demoppo_jax.guidance import METHODS
+
+        _check(
+            self.method in METHODS,
+            f"lfd.method must be one of {', '.join(METHODS)}; got {self.method!r}",
+        )
+        for name in ("bc_steps", "bc_batch"):
+            v = getattr(self, name)
+            _check(v >= 1, f"lfd.{name} must be an integer >= 1, got {v!r}")
+        _check(self.bc_lr > 0, f"lfd.bc_lr must be > 0, got {self.bc_lr!r}")
+        _check(self.dapg_lambda0 >= 0, f"lfd.dapg_lambda0 must be >= 0, got {self.dapg_lambda0!r}")
+        _check(
+            0.0 < self.dapg_lambda1 <= 1.0,
+            f"lfd.dapg_lambda1 must be in (0, 1], got {self.dapg_lambda1!r}",
+        )
+        _check(
+            self.dapg_weight in ("paper", "code"),
+            f"lfd.dapg_weight must be 'paper' or 'code', got {self.dapg_weight!r}",
         )
 
 

@@ -6,6 +6,11 @@ import jax
 import jax.numpy as jnp
 
 
+def td_error(rewards, values, next_values, termination, gamma):
+    """One-step TD errors r + gamma (1 - terminal) V(s') - V(s), elementwise."""
+    return rewards + gamma * (1.0 - termination) * next_values - values
+
+
 def compute_gae(
     rewards: jax.Array,
     values: jax.Array,
@@ -29,7 +34,7 @@ def compute_gae(
     Returns:
       advantages [T, B] and value targets (advantages + values) [T, B].
     """
-    deltas = rewards + gamma * (1.0 - termination) * next_values - values
+    deltas = td_error(rewards, values, next_values, termination, gamma)
 
     def step(acc, x):
         delta, d = x

@@ -1,9 +1,10 @@
 """The trainer: a pure ``make_train(config)`` factory (PureJaxRL / Brax style).
 
-One *epoch* (rollout scan, normaliser update, GAE, K-means + D_p selection, every SGD
-iteration) is one traced function; ``epochs_per_chunk`` epochs run in a ``lax.scan`` chunk,
-vmapped over runs (seeds x LfD ratios) and jitted once. The host loop in ``experiments/``
-evaluates, logs and checkpoints between chunks.
+One *epoch* (rollout scan, normaliser update, GAE, the guidance method's demo rows — the
+paper's K-means D_p selection by default — every SGD iteration) is one traced function;
+``epochs_per_chunk`` epochs run in a ``lax.scan`` chunk, vmapped over runs (seeds x swept
+settings) and jitted once. The host loop in ``experiments/`` evaluates, logs and checkpoints
+between chunks.
 """
 
 from __future__ import annotations
@@ -21,9 +22,17 @@ from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 import envs as envs_registry
-from demoppo_jax import acting, lfd, losses
+from demoppo_jax import acting, guidance, losses
 from demoppo_jax.config import CATEGORICAL, TrainConfig
-from demoppo_jax.gae import compute_gae
+from demoppo_jax.gae import compute_gae, td_error
+from demoppo_jax.guidance.base import (
+    DemoFrames,
+    EpochContext,
+    holdout_logprob,
+    knob,
+    max_demo_frames,
+    scheduled_ratio,
+)
 from demoppo_jax.networks import make_networks
 
 
@@ -43,6 +52,7 @@ class TrainingState:
     # this run's other swept settings {"lfd.coef": [], ...} (categorical ones as an index)
     hparams: dict = struct.field(default_factory=dict)
     dp_opt_state: Any = None  # Adam state of the lfd.term=separate D_p steps (else None)
+    bc_loss: jax.Array | None = None  # [2] first and last BC pre-training loss (else None)
 
 
 def _flat(x: jax.Array) -> jax.Array:
@@ -77,9 +87,10 @@ class Trainer:
     config: TrainConfig
     env: Any  # batched envs.TrainingEnv
     networks: Any
-    demos: lfd.DemoFrames | None
+    demos: DemoFrames | None
     dp_capacity: int
     mesh: Mesh | None
+    guidance: guidance.Guidance
 
     # ----- pure, single-run functions ---------------------------------------------------
     def init(
@@ -110,24 +121,43 @@ class Trainer:
 
     @property
     def _separate(self) -> bool:
-        """Static: do some runs take separate D_p steps (lfd.term=separate with demos)?"""
-        return self.demos is not None and "separate" in self.values_of("lfd.term")
+        """Static: do some runs take separate D_p steps (lfd.term=separate with demo rows)?"""
+        return self._aux_rows and "separate" in self.values_of("lfd.term")
+
+    @property
+    def _aux_rows(self) -> bool:
+        """Static: does the method put demo rows into the epochs' losses?"""
+        return self.demos is not None and self.guidance.uses_batch
+
+    def pretrain(self, ts: TrainingState, demos: DemoFrames | None) -> TrainingState:
+        """The method's pre-training before the first epoch (behaviour cloning), in runs whose
+        ratio is > 0; a state as ``init`` made it otherwise."""
+        if demos is None or not self.guidance.pretrains():
+            return ts
+        key, k_bc = jax.random.split(ts.key)
+        pp, norm, bc = self.guidance.pretrain(k_bc, ts.policy_params, ts.normalizer, demos,
+                                              ts.hparams)  # fmt: skip
+        ptx, _ = self._optimizers(ts.hparams)
+        new = ts.replace(policy_params=pp, normalizer=norm, policy_opt_state=ptx.init(pp),
+                         key=key, bc_loss=bc)  # fmt: skip
+        old = ts.replace(bc_loss=jnp.full((2,), jnp.nan, jnp.float32))
+        return _keep_where(ts.lfd_ratio <= 0, old, new)
 
     def _optimizers(self, hp):
         c = self.config.ppo
-        p_lr, v_lr = lfd.knob(c, hp, "ppo.policy_lr"), lfd.knob(c, hp, "ppo.value_lr")
+        p_lr, v_lr = knob(c, hp, "ppo.policy_lr"), knob(c, hp, "ppo.value_lr")
         return _optimizer(p_lr, c.max_grad_norm), _optimizer(v_lr, c.max_grad_norm)
 
     def _knob(self, ts: TrainingState, key: str):
         """Setting ``key`` of this run: traced when swept, else the config's static value."""
-        return lfd.knob(getattr(self.config, key.split(".")[0]), ts.hparams, key)
+        return knob(getattr(self.config, key.split(".")[0]), ts.hparams, key)
 
     def values_of(self, key: str) -> set:
         """Static: the values setting ``key`` takes over the runs."""
         group, name = key.split(".")
         return {getattr(getattr(self.config.at(g), group), name) for g in self.config.grid}
 
-    def epoch(self, ts: TrainingState, demos: lfd.DemoFrames | None = None):
+    def epoch(self, ts: TrainingState, demos: DemoFrames | None = None):
         """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars)."""
         key, k_roll, k_lfd, k_sgd = jax.random.split(ts.key, 4)
         # named scopes tag the HLO ops of each stage (bench/profile.py sums GPU time by them)
@@ -146,8 +176,10 @@ class Trainer:
             )
 
         # METRICS
+        if ts.bc_loss is not None:
+            metrics["lfd/bc_loss_start"], metrics["lfd/bc_loss_end"] = ts.bc_loss[0], ts.bc_loss[1]
         if demos is not None:
-            metrics["lfd/holdout_logprob"] = lfd.holdout_logprob(
+            metrics["lfd/holdout_logprob"] = holdout_logprob(
                 self.config.lfd, self.networks, pp, normalizer, demos, ts.hparams
             )
         n_done = jnp.sum(traj.done)
@@ -225,18 +257,21 @@ class Trainer:
         return normalizer, batch, aux
 
     def demo_batch(self, ts: TrainingState, normalizer, batch, traj, aux, demos, key):
-        """K-means over E and D_p selection: (DpBatch or None, LfD metrics)."""
-        if demos is None:
+        """The guidance method's demo rows of this epoch: (AuxBatch or None, LfD metrics)."""
+        if demos is None or not self._aux_rows:
             return None, {}
-        ratio = lfd.scheduled_ratio(self.config.lfd, ts.lfd_ratio, ts.epoch, ts.hparams)
         gamma = self._knob(ts, "ppo.gamma")
-        td = aux["rewards"] + gamma * (1.0 - traj.termination) * aux["next_values"]
-        td = td - aux["values"]
-        dp, metrics = lfd.build_dp_batch(
-            key, self.config.lfd, self.networks, ts.value_params, normalizer, batch.obs,
-            _flat(traj.action), demos, self.dp_capacity, ratio, jnp.mean(td), jnp.std(td) + 1e-8,
-            gamma, self._knob(ts, "ppo.reward_scaling"), ts.hparams,
+        ctx = EpochContext(
+            key=key, epoch=ts.epoch,
+            ratio=scheduled_ratio(self.config.lfd, ts.lfd_ratio, ts.epoch, ts.hparams),
+            e_obs=batch.obs, e_action=_flat(traj.action), e_advantage=batch.advantage,
+            e_td=_flat(td_error(aux["rewards"], aux["values"], aux["next_values"],
+                                traj.termination, gamma)),
+            policy_params=ts.policy_params, value_params=ts.value_params, normalizer=normalizer,
+            demos=demos, gamma=gamma, reward_scaling=self._knob(ts, "ppo.reward_scaling"),
+            hparams=ts.hparams,
         )  # fmt: skip
+        dp, metrics = self.guidance.batch(ctx)
         if "clipped" in self.values_of("lfd.term"):  # pi_old's likelihood of the demo actions
             mean, log_std = self.networks.dist_params(ts.policy_params, normalizer, dp.obs)
             dp = dp.replace(log_prob=self.networks.raw_log_prob(dp.raw_action, mean, log_std))
@@ -251,6 +286,7 @@ class Trainer:
         p_loss = functools.partial(
             losses.policy_loss, networks=net, clip_eps=clip_eps,
             entropy_coef=self._knob(ts, "ppo.entropy_coef"), lfd_coef=lfd_coef, lfd_form=form,
+            aux_term=self.guidance.term,
         )  # fmt: skip
         v_loss = functools.partial(losses.value_loss, networks=net)
         # static: without early stopping in any run no masking work is traced
@@ -320,8 +356,8 @@ class Trainer:
 
         def loss(p, dp_mb):
             m, s = net.dist_params(p, normalizer, dp_mb.obs)
-            term, _ = losses.dp_term(dp_mb, net.raw_log_prob(dp_mb.raw_action, m, s),
-                                     "unclipped", 0.0)  # fmt: skip
+            term, _ = self.guidance.term(dp_mb, net.raw_log_prob(dp_mb.raw_action, m, s),
+                                         "unclipped", 0.0)  # fmt: skip
             return coef * term
 
         def step(carry, dp_mb):
@@ -355,7 +391,7 @@ class Trainer:
 
     def train(self, key: jax.Array, lfd_ratio: float | jax.Array | None = None, hparams=None):
         """Pure full training of one run: ``jax.jit(jax.vmap(trainer.train))(keys)`` works."""
-        ts = self.init(key, lfd_ratio, hparams)
+        ts = self.pretrain(self.init(key, lfd_ratio, hparams), self.demos)
         return self.run_epochs(ts, self.demos, self.config.num_epochs)
 
     def evaluate_one(self, policy_params, normalizer, key):
@@ -392,15 +428,22 @@ class Trainer:
 
     @functools.cached_property
     def init_runs(self):
-        """jit: (keys [R], ratios [R][, hparams {key: [R]}]) -> batched state. Runs are
+        """jit: (keys [R], ratios [R][, hparams {key: [R]}]) -> batched state, pre-trained
+        when the method does (the demos enter as an argument, not a constant). Runs are
         initialised with ``lax.map`` (sequentially): a vmapped orthogonal initialiser batches
         LAPACK QR, which deadlocks jaxlib 0.10's CPU runtime for >= 6 runs on 2 cores."""
 
-        def fn(keys, ratios, hparams=None):
-            hparams = self.run_hparams() if hparams is None else hparams
-            return jax.lax.map(lambda a: self.init(*a), (keys, ratios, hparams))
+        def fn(keys, ratios, hparams, demos):
+            return jax.lax.map(lambda a: self.pretrain(self.init(*a), demos),
+                               (keys, ratios, hparams))  # fmt: skip
 
-        return jax.jit(fn, out_shardings=self._state_shardings(fn))
+        jitted = jax.jit(fn, out_shardings=self._state_shardings(fn))
+
+        def init_runs(keys, ratios, hparams=None):
+            return jitted(keys, ratios, self.run_hparams() if hparams is None else hparams,
+                          self.demos)  # fmt: skip
+
+        return init_runs
 
     def train_runs(self):
         """Trains every run (seeds x ratios) to the end in one program: (state, metrics [R, E])."""
@@ -416,9 +459,7 @@ class Trainer:
         fn = jax.vmap(lambda ts, d: self.run_epochs(ts, d, n), in_axes=(0, None))
         if self.mesh is None:
             return jax.jit(fn, donate_argnums=0)
-        abstract = jax.eval_shape(
-            jax.vmap(self.init), self.run_keys(), self.run_ratios(), self.run_hparams()
-        )
+        abstract = jax.eval_shape(self.init_runs, self.run_keys(), self.run_ratios())
         shard = self.state_shardings(abstract)
         rep = NamedSharding(self.mesh, PartitionSpec())
         return jax.jit(fn, in_shardings=(shard, rep), out_shardings=(shard, rep), donate_argnums=0)
@@ -436,7 +477,9 @@ class Trainer:
     def _state_shardings(self, fn):
         if self.mesh is None:
             return None
-        return self.state_shardings(jax.eval_shape(fn, self.run_keys(), self.run_ratios()))
+        abstract = jax.eval_shape(fn, self.run_keys(), self.run_ratios(), self.run_hparams(),
+                                  self.demos)  # fmt: skip
+        return self.state_shardings(abstract)
 
     def state_shardings(self, abstract_state: TrainingState):
         """Env-state leaves [R, B, ...] sharded on B over the mesh; everything else replicated."""
@@ -453,7 +496,7 @@ def make_env(config: TrainConfig):
     return envs_registry.TrainingEnv(env, length, obs_limit=config.diverged_obs_limit)
 
 
-def make_train(config: TrainConfig, demos: lfd.DemoFrames | None = None, env=None) -> Trainer:
+def make_train(config: TrainConfig, demos: DemoFrames | None = None, env=None) -> Trainer:
     """Validates ``config`` and builds the ``Trainer``; nothing is compiled here.
 
     Args:
@@ -471,7 +514,7 @@ def make_train(config: TrainConfig, demos: lfd.DemoFrames | None = None, env=Non
         check_demos(demos, env)
     else:
         demos = None
-    capacity = lfd.max_demo_frames(max_ratio, config.ppo.batch_size, config.ppo.num_minibatches)
+    capacity = max_demo_frames(max_ratio, config.ppo.batch_size, config.ppo.num_minibatches)
     mesh = None
     if config.num_devices > 1:
         devices = jax.devices()
@@ -480,10 +523,11 @@ def make_train(config: TrainConfig, demos: lfd.DemoFrames | None = None, env=Non
                 f"num_devices = {config.num_devices} but only {len(devices)} device(s) are visible"
             )
         mesh = Mesh(np.asarray(devices[: config.num_devices]), ("data",))
-    return Trainer(config, env, networks, demos, capacity, mesh)
+    method = guidance.make(config.lfd, networks, capacity)
+    return Trainer(config, env, networks, demos, capacity, mesh, method)
 
 
-def check_demos(demos: lfd.DemoFrames, env) -> None:
+def check_demos(demos: DemoFrames, env) -> None:
     """Demo sizes must match the env's observation and action sizes."""
     if demos.obs.shape[-1] != env.observation_size or demos.action.shape[-1] != env.action_size:
         raise ValueError(

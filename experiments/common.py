@@ -180,7 +180,7 @@ def load_demo_frames(config: TrainConfig, env, info: dict | None = None):
     if max(config.ratios) <= 0:
         return None
     from demoppo_jax import demos as demos_lib
-    from demoppo_jax.lfd import frames_from_dataset
+    from demoppo_jax.guidance.base import frames_from_dataset
 
     path = Path(config.lfd.demos) if config.lfd.demos else demos_lib.default_path(config.env)
     if not path.exists() and not config.lfd.demos:

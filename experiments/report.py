@@ -68,7 +68,10 @@ FREE_KEYS = (
 )
 EVAL_KEYS = ("epochs_per_chunk", "num_eval_envs")  # must match when --metric eval
 # LfD settings that name a DemoPPO method in labels when they differ between methods
-LFD_LABEL_SKIP = ("ratio",)
+LFD_LABEL_SKIP = ("ratio", "method")
+# lfd.method -> the name a method's rows and curves carry
+METHOD_NAMES = {"kmeans": "DemoPPO", "bc_init": "BC init + PPO", "dapg": "DAPG",
+                "bc_aux": "PPO + BC"}  # fmt: skip
 DIAGNOSTICS = {
     "lfd/selected_frac": "selected fraction",
     "lfd/loss_share": "D_p loss share",
@@ -143,6 +146,8 @@ def load_runs(run_dir: Path) -> list[Run]:
         raise ReportError(f"{cfg_path}: no env.name (not a run config)")
     for k, v in LEGACY_LFD.items():  # a config written before the key existed
         config.setdefault(k, v)
+    for f in dataclasses.fields(LfDConfig):  # keys added since, with what such runs did
+        config.setdefault(f"lfd.{f.name}", f.default)
     # swept settings (sweep.<key>: [values]): each run's value is its `<key>` column
     swept = [k[len("sweep.") :] for k, v in config.items() if k.startswith("sweep.") and v]
     opener = gzip.open if csv_path.suffix == ".gz" else open
@@ -271,7 +276,8 @@ def _label(groups: dict[str, list[Method]]) -> None:
             continue
         s = dict(m.key[2])
         extra = "".join(f", {k}={json.loads(s[k])}" for k in differ if k in s)
-        m.label = f"DemoPPO (ratio {m.ratio:g}{extra})"
+        name = METHOD_NAMES[json.loads(s.get("method", '"kmeans"'))]
+        m.label = f"{name} (ratio {m.ratio:g}{extra})"
 
 
 def group(runs: list[Run], metric: str, max_steps: int | None) -> dict[str, list[Method]]:

@@ -16,10 +16,12 @@ import time
 from pathlib import Path
 
 import hydra
+import jax
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from demoppo_jax import checkpoint as ckpt
 from demoppo_jax.config import flatten
 from experiments import schema
 from experiments.common import (
@@ -34,8 +36,9 @@ from experiments.common import (
 
 schema.register()
 
-# Keys a resumed run may change: they do not alter the training computation.
-RESUME_MUTABLE = ("total_steps", "logging.", "resume", "overwrite", "num_eval_envs", "time_limit_s",
+# Keys a resumed run may change: they do not alter the training computation (the TrainConfig
+# keys of checkpoint.RESUMABLE_CHANGES are top-level run-config keys of the same name).
+RESUME_MUTABLE = (*ckpt.RESUMABLE_CHANGES, "logging.", "resume", "overwrite", "time_limit_s",
                   "compilation_cache_dir")  # fmt: skip
 # of those, the top-level settings this command's value replaces the saved one for
 RESUME_TAKEN = tuple(
@@ -154,272 +157,383 @@ def _already_finished(run_dir: Path, epoch: int, config) -> dict:
 def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     """Runs the whole job described by a composed config. Returns the summary dict."""
     overrides = _hydra_overrides() if overrides is None else overrides
-    # VALIDATE EVERYTHING BEFORE ANY COMPILE OR WRITE
-    if cfg.resume:
-        cfg = resolve_resume(cfg, overrides)
-    set_precision(cfg.matmul_precision)
-    cache = use_compilation_cache(cfg.get("compilation_cache_dir"))
-    cache_start = dict(cache) if cache else None
-    limit = cfg.get("time_limit_s")
-    if limit is not None and not limit > 0:
-        raise UserError(f"time_limit_s must be > 0 seconds (or null for none), got {limit!r}")
-    import envs
-    from demoppo_jax import checkpoint as ckpt
-    from demoppo_jax.config import ConfigError
-    from demoppo_jax.loop import NonFiniteError, run_chunks
-    from demoppo_jax.train import make_env, make_train
+    return RunSession(cfg, overrides).run()
 
-    try:
-        config = schema.to_train_config(cfg)
-        config.validate()
-        if config.env not in envs.names():
-            raise UserError(f"unknown env {config.env!r}; valid names: {', '.join(envs.names())}")
-        env = make_env(config)
-    except (ConfigError, ValueError, TypeError) as e:
-        raise UserError(str(e)) from None
-    if cfg.resume:  # the checkpoint must belong to this exact training computation
-        if not ckpt.checkpoint_steps(cfg.resume):
-            where = Path(cfg.resume) / "checkpoints"
+
+class RunSession:
+    """One training job as named steps. ``check`` raises every user error before the run
+    directory is written or anything compiled; then ``write_run_dir``, ``init_state``,
+    ``open_outputs``, ``train_chunks`` and ``finish`` train and report."""
+
+    def __init__(self, cfg: DictConfig, overrides: list[str]):
+        self.cfg, self.overrides = cfg, overrides
+        self.demo_info: dict = {}  # records demos/<env>/expert.npz once if the env ships an expert
+        self.warm, self.warm_info = None, None
+        self.start_chunk, self.resume_epoch, self.step, self.skipped = 0, None, None, []
+        self.stop_signal, self.time_limit_hit = None, False
+        self.last = None  # the last logged chunk's result
+        self.first_chunk_s = None  # time to the first finished chunk, compile included
+        self.code, self.error = 0, None
+
+    def run(self) -> dict:
+        """All steps in order; the summary dict (``exit_code`` included)."""
+        self.check()
+        if self.already_finished():
+            return _already_finished(self.run_dir, self.resume_epoch, self.config)
+        self.write_run_dir()
+        self.init_state()
+        self.open_outputs()
+        self.train_chunks()
+        return self.finish()
+
+    # checks
+
+    def check(self) -> None:
+        """Config, checkpoint, run directory, demos, trainer, init_from= and resume= state."""
+        self.resolve_config()
+        self.build_config()
+        self.check_checkpoint()
+        self.run_dir = prepare_run_dir(self.cfg)
+        self.load_demos()
+        self.build_trainer()
+        self.load_warm_start()
+        self.restore()
+
+    def resolve_config(self) -> None:
+        """The saved config on resume=, matmul precision, compilation cache and time limit."""
+        if self.cfg.resume:
+            self.cfg = resolve_resume(self.cfg, self.overrides)
+        set_precision(self.cfg.matmul_precision)
+        self.cache = use_compilation_cache(self.cfg.get("compilation_cache_dir"))
+        self.cache_start = dict(self.cache) if self.cache else None
+        self.limit = self.cfg.get("time_limit_s")
+        if self.limit is not None and not self.limit > 0:
             raise UserError(
-                f"resume={cfg.resume}: no checkpoint in {where} (the run stopped before its first "
-                f"one); start it again with logging.run_dir={cfg.resume} overwrite=true"
+                f"time_limit_s must be > 0 seconds (or null for none), got {self.limit!r}"
+            )
+
+    def build_config(self) -> None:
+        """The validated TrainConfig and its env."""
+        import envs
+        from demoppo_jax.config import ConfigError
+        from demoppo_jax.train import make_env
+
+        try:
+            self.config = schema.to_train_config(self.cfg)
+            self.config.validate()
+            if self.config.env not in envs.names():
+                raise UserError(
+                    f"unknown env {self.config.env!r}; valid names: {', '.join(envs.names())}"
+                )
+            self.env = make_env(self.config)
+        except (ConfigError, ValueError, TypeError) as e:
+            raise UserError(str(e)) from None
+
+    def check_checkpoint(self) -> None:
+        """On resume=, the checkpoint must belong to this exact training computation."""
+        resume = self.cfg.resume
+        if not resume:
+            return
+        if not ckpt.checkpoint_steps(resume):
+            where = Path(resume) / "checkpoints"
+            raise UserError(
+                f"resume={resume}: no checkpoint in {where} (the run stopped before its first "
+                f"one); start it again with logging.run_dir={resume} overwrite=true"
             )
         try:
-            saved_cfg = ckpt.read_config(cfg.resume)
+            saved_cfg = ckpt.read_config(resume)
         except ckpt.CheckpointError as e:
-            raise UserError(f"resume={cfg.resume}: {e}") from None
-        mism = ckpt.config_mismatch(saved_cfg, config)
+            raise UserError(f"resume={resume}: {e}") from None
+        mism = ckpt.config_mismatch(saved_cfg, self.config)
         if mism:
             raise UserError(
-                f"checkpoint in {cfg.resume} belongs to another config; "
+                f"checkpoint in {resume} belongs to another config; "
                 "mismatching keys: " + "; ".join(mism)
             )
-    run_dir = prepare_run_dir(cfg)
-    demo_info: dict = {}  # records demos/<env>/expert.npz once if the env ships an expert:
-    demos = load_demo_frames(config, env, demo_info)
-    try:
-        trainer = make_train(config, demos=demos, env=env)
-    except ValueError as e:
-        raise UserError(str(e)) from None
 
-    import jax
+    def load_demos(self) -> None:
+        self.demos = load_demo_frames(self.config, self.env, self.demo_info)
 
-    warm = None
-    if cfg.get("init_from") and not cfg.resume:  # a resumed run restores its own networks
-        abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
+    def build_trainer(self) -> None:
+        from demoppo_jax.train import make_train
+
         try:
-            warm, warm_info = ckpt.load_warm_start(cfg.init_from, abstract)
-        except ckpt.CheckpointError as e:
-            raise UserError(f"init_from={cfg.init_from}: {e}") from None
+            self.trainer = make_train(self.config, demos=self.demos, env=self.env)
+        except ValueError as e:
+            raise UserError(str(e)) from None
 
-    start_chunk, resume_epoch, step, skipped = 0, None, None, []
-    if cfg.resume:
-        abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
-        if trainer.mesh is not None:
-            shard = trainer.state_shardings(abstract)
+    def _abstract_state(self):
+        t = self.trainer
+        return jax.eval_shape(t.init_runs, t.run_keys(), t.run_ratios())
+
+    def load_warm_start(self) -> None:
+        """init_from=: the saved networks (a resumed run restores its own instead)."""
+        if not self.cfg.get("init_from") or self.cfg.resume:
+            return
+        try:
+            self.warm, self.warm_info = ckpt.load_warm_start(
+                self.cfg.init_from, self._abstract_state()
+            )
+        except ckpt.CheckpointError as e:
+            raise UserError(f"init_from={self.cfg.init_from}: {e}") from None
+
+    def restore(self) -> None:
+        """On resume=, the state and progress of the newest readable checkpoint."""
+        if not self.cfg.resume:
+            return
+        abstract = self._abstract_state()
+        if self.trainer.mesh is not None:
+            shard = self.trainer.state_shardings(abstract)
             abstract = jax.tree.map(
                 lambda a, s: jax.ShapeDtypeStruct(a.shape, a.dtype, sharding=s), abstract, shard
             )
         try:
-            state, progress, step = ckpt.restore(run_dir, abstract, warn=_warn)
+            self.state, progress, self.step = ckpt.restore(self.run_dir, abstract, warn=_warn)
         except ckpt.CheckpointError as e:
-            raise UserError(f"resume={run_dir}: {e}") from None
-        start_chunk = int(progress["chunk"]) + 1
-        resume_epoch = int(progress["epoch"])
-        skipped = [s for s in ckpt.checkpoint_steps(run_dir) if s > step]
-        if resume_epoch >= config.num_epochs and not skipped:
-            return _already_finished(run_dir, resume_epoch, config)
-    # WRITE THE RUN DIRECTORY
-    if not cfg.resume and cfg.overwrite:
-        for m in ("checkpoints", "tb", "metrics.csv", "summary.json", "learning_curve.png"):
-            p = run_dir / m
-            shutil.rmtree(p) if p.is_dir() else p.unlink(missing_ok=True)
-    if skipped:
-        moved = ckpt.set_aside(run_dir, newer_than=step)
-        _warn(
-            f"resuming from the older checkpoint {step}: newer checkpoint(s) {skipped} are "
-            f"unreadable (kept as {', '.join(m.name for m in moved)}); metrics.csv rows after "
-            f"epoch {resume_epoch} are dropped and recomputed"
-        )
-    if cfg.resume:
-        print(f"resuming {run_dir} from epoch {resume_epoch} (checkpoint {step})")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    ckpt.write_atomic(run_dir / "config.yaml", OmegaConf.to_yaml(cfg))
-    ckpt.write_atomic(run_dir / "train_config.json", json.dumps(config.to_dict(), indent=2))
-    print(f"run directory: {run_dir.absolute()}")
-    if not cfg.resume:
-        state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
-    if warm is not None:
-        state = ckpt.apply_warm_start(state, warm)
-        print(f"networks from {cfg.init_from} (epoch {warm_info['epoch']}, "
-              f"{warm_info['train_steps']:,} steps): {', '.join(sorted(warm))}")  # fmt: skip
+            raise UserError(f"resume={self.run_dir}: {e}") from None
+        self.start_chunk = int(progress["chunk"]) + 1
+        self.resume_epoch = int(progress["epoch"])
+        self.skipped = [s for s in ckpt.checkpoint_steps(self.run_dir) if s > self.step]
 
-    from experiments.logger import RunLogger
+    def already_finished(self) -> bool:
+        """resume= of a run that trained all its epochs (and skipped no newer checkpoint)."""
+        epoch = self.resume_epoch
+        return epoch is not None and epoch >= self.config.num_epochs and not self.skipped
 
-    runs = range(config.num_runs)
-    seeds = [config.run_seed(r) for r in runs]
-    ratios = [config.ratios[r % len(config.grid)] for r in runs]
-    values = [{k: v for k, v in config.run_values(r).items() if k != "lfd.ratio"} for r in runs]
-    logger = RunLogger(
-        run_dir, seeds, ratios, config.steps_per_epoch, cfg.logging.tensorboard, resume_epoch,
-        values,
-    )  # fmt: skip
-    saver = ckpt.Checkpointer(run_dir, keep=cfg.logging.keep_checkpoints)
-    n_chunks = config.num_epochs // config.chunk_epochs
-    total_steps = config.num_epochs * config.steps_per_epoch
-    bar = None
-    if cfg.logging.progress:
-        from tqdm import tqdm
+    # writes
 
-        bar = tqdm(
-            total=total_steps,
-            initial=start_chunk * config.chunk_epochs * config.steps_per_epoch,
-            unit="step",
-            unit_scale=True,
-            dynamic_ncols=True,
-            file=sys.stdout,
-        )
-    stop = {"signal": None, "time_limit": False}
+    def write_run_dir(self) -> None:
+        """Clears it on overwrite=, sets unreadable checkpoints aside, writes the configs."""
+        cfg, run_dir = self.cfg, self.run_dir
+        if not cfg.resume and cfg.overwrite:
+            for m in ("checkpoints", "tb", "metrics.csv", "summary.json", "learning_curve.png"):
+                p = run_dir / m
+                shutil.rmtree(p) if p.is_dir() else p.unlink(missing_ok=True)
+        if self.skipped:
+            moved = ckpt.set_aside(run_dir, newer_than=self.step)
+            _warn(
+                f"resuming from the older checkpoint {self.step}: newer checkpoint(s) "
+                f"{self.skipped} are unreadable (kept as {', '.join(m.name for m in moved)}); "
+                f"metrics.csv rows after epoch {self.resume_epoch} are dropped and recomputed"
+            )
+        if cfg.resume:
+            print(f"resuming {run_dir} from epoch {self.resume_epoch} (checkpoint {self.step})")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        ckpt.write_atomic(run_dir / "config.yaml", OmegaConf.to_yaml(cfg))
+        config_json = json.dumps(self.config.to_dict(), indent=2)
+        ckpt.write_atomic(run_dir / "train_config.json", config_json)
+        print(f"run directory: {run_dir.absolute()}")
 
-    def on_signal(signum, _frame):
-        stop["signal"] = signum
+    def init_state(self) -> None:
+        """A fresh state (unless restored), with the init_from= networks if any."""
+        trainer, warm, info = self.trainer, self.warm, self.warm_info
+        if not self.cfg.resume:
+            self.state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
+        if warm is not None:
+            self.state = ckpt.apply_warm_start(self.state, warm)
+            print(f"networks from {self.cfg.init_from} (epoch {info['epoch']}, "
+                  f"{info['train_steps']:,} steps): {', '.join(sorted(warm))}")  # fmt: skip
+
+    def open_outputs(self) -> None:
+        """Metrics logger, checkpointer and (logging.progress) the progress bar."""
+        from experiments.logger import RunLogger
+
+        cfg, config = self.cfg, self.config
+        runs = range(config.num_runs)
+        seeds = [config.run_seed(r) for r in runs]
+        ratios = [config.ratios[r % len(config.grid)] for r in runs]
+        values = [{k: v for k, v in config.run_values(r).items() if k != "lfd.ratio"} for r in runs]
+        self.logger = RunLogger(
+            self.run_dir, seeds, ratios, config.steps_per_epoch, cfg.logging.tensorboard,
+            self.resume_epoch, values,
+        )  # fmt: skip
+        self.saver = ckpt.Checkpointer(self.run_dir, keep=cfg.logging.keep_checkpoints)
+        self.n_chunks = config.num_epochs // config.chunk_epochs
+        self.bar = None
+        if cfg.logging.progress:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=config.num_epochs * config.steps_per_epoch,
+                initial=self.start_chunk * config.chunk_epochs * config.steps_per_epoch,
+                unit="step",
+                unit_scale=True,
+                dynamic_ncols=True,
+                file=sys.stdout,
+            )
+
+    # the chunk loop
+
+    def train_chunks(self) -> None:
+        """Runs the remaining chunks; SIGINT/SIGTERM and the time limit stop after a chunk,
+        with a checkpoint. Non-finite values end it with exit code 3."""
+        from demoppo_jax.loop import NonFiniteError, run_chunks
+
+        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        self.saved_chunk, self.saved_epoch = self.start_chunk - 1, self.resume_epoch
+        self.t_start = time.perf_counter()
+        print("compiling the training chunk (the first one waits for it) ...", flush=True)
+        try:
+            self.state, _ = run_chunks(
+                self.trainer,
+                self.state,
+                start_chunk=self.start_chunk,
+                num_chunks=self.n_chunks,
+                on_chunk=self._on_chunk,
+                should_stop=lambda: bool(self.stop_signal or self.time_limit_hit),
+            )
+            res = self.last
+            # a signal that came after this chunk's checkpoint decision
+            if self.stop_signal and res is not None and self.saved_chunk != res.chunk:
+                self._save(res, self.state)
+        except NonFiniteError as e:
+            ep, where = self.saved_epoch, self.run_dir / "checkpoints"
+            kept = "no checkpoint" if ep is None else f"checkpoint {ep} in {where}"
+            self.error = str(e)
+            print(
+                f"\nerror: {e}. Kept untouched: {kept} and metrics.csv up to the last good chunk; "
+                f"once the cause is fixed, resume={self.run_dir} continues from it",
+                file=sys.stderr,
+            )
+            self.code = 3
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+            if self.bar is not None:
+                self.bar.close()
+            self.saver.close()
+            self.logger.close()
+
+    def _on_signal(self, signum, _frame) -> None:
+        self.stop_signal = signum
         signal.signal(signum, signal.SIG_DFL)  # a second signal kills at once
         print(f"\nsignal {signum}: finishing the current chunk, then checkpointing", flush=True)
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    last_saved = {"chunk": start_chunk - 1, "epoch": resume_epoch}
-    last_logged = {"res": None}
-    first = {"s": None}  # time to the first finished chunk, compile included
-    t_start = time.perf_counter()
+    def _save(self, res, state) -> None:
+        progress = {"chunk": res.chunk, "epoch": res.epoch_end, "env_steps": res.env_steps}
+        self.saver.save(res.epoch_end, state, self.config, progress)
+        self.saved_chunk, self.saved_epoch = res.chunk, res.epoch_end
 
-    def save(res, st):
-        saver.save(
-            res.epoch_end,
-            st,
-            config,
-            {"chunk": res.chunk, "epoch": res.epoch_end, "env_steps": res.env_steps},
-        )
-        last_saved["chunk"], last_saved["epoch"] = res.chunk, res.epoch_end
+    def _on_chunk(self, res, state) -> None:
+        self.logger.log_chunk(res)
+        if self.last is None:
+            self.first_chunk_s = time.perf_counter() - self.t_start
+        self.last = res
+        if self.limit is not None and time.perf_counter() - self.t_start >= self.limit:
+            self.time_limit_hit = True
+        if self._checkpoint_due(res):
+            self._save(res, state)
+        if self.bar is not None:  # last: a signal from here on is saved after the loop
+            self._show_progress(res)
 
-    def on_chunk(res, st):
-        logger.log_chunk(res)
-        if last_logged["res"] is None:
-            first["s"] = time.perf_counter() - t_start
-        last_logged["res"] = res
-        if limit is not None and time.perf_counter() - t_start >= limit:
-            stop["time_limit"] = True
-        if (
-            (res.chunk + 1) % cfg.logging.checkpoint_every == 0
-            or res.chunk == n_chunks - 1
-            or stop["signal"]
-            or stop["time_limit"]
-        ):
-            save(res, st)
-        if bar is not None:
-            ev = res.eval_metrics.get("eval/episode_reward")
-            tr = res.metrics["train/episode_return"][:, -1]
-            sps = config.steps_per_epoch * config.chunk_epochs * config.num_runs / res.seconds
-            post = {"steps/s": f"{sps:,.0f}"}
-            post["train_return"] = f"{float(jax.numpy.nanmean(tr)):.1f}" if tr.size else "-"
-            if ev is not None:
-                post["eval_return"] = f"{float(ev.mean()):.1f}"
-            if "lfd/selected_frac" in res.metrics:
-                post["lfd_sel"] = f"{float(res.metrics['lfd/selected_frac'][:, -1].mean()):.2f}"
-            bar.set_postfix(post)
-            bar.update(config.chunk_epochs * config.steps_per_epoch)
+    def _checkpoint_due(self, res) -> bool:
+        return bool(
+            (res.chunk + 1) % self.cfg.logging.checkpoint_every == 0
+            or res.chunk == self.n_chunks - 1
+            or self.stop_signal
+            or self.time_limit_hit
+        )
 
-    code, error = 0, None
-    print("compiling the training chunk (the first one waits for it) ...", flush=True)
-    try:
-        state, _ = run_chunks(
-            trainer,
-            state,
-            start_chunk=start_chunk,
-            num_chunks=n_chunks,
-            on_chunk=on_chunk,
-            should_stop=lambda: bool(stop["signal"] or stop["time_limit"]),
+    def _show_progress(self, res) -> None:
+        config = self.config
+        ev = res.eval_metrics.get("eval/episode_reward")
+        tr = res.metrics["train/episode_return"][:, -1]
+        sps = config.steps_per_epoch * config.chunk_epochs * config.num_runs / res.seconds
+        post = {"steps/s": f"{sps:,.0f}"}
+        post["train_return"] = f"{float(jax.numpy.nanmean(tr)):.1f}" if tr.size else "-"
+        if ev is not None:
+            post["eval_return"] = f"{float(ev.mean()):.1f}"
+        if "lfd/selected_frac" in res.metrics:
+            post["lfd_sel"] = f"{float(res.metrics['lfd/selected_frac'][:, -1].mean()):.2f}"
+        self.bar.set_postfix(post)
+        self.bar.update(config.chunk_epochs * config.steps_per_epoch)
+
+    # the end
+
+    def status(self) -> str:
+        if self.code == 3:
+            return "nonfinite"
+        if self.stop_signal:
+            return "interrupted"
+        return "time_limit" if self.time_limit_hit else "done"
+
+    def summary(self) -> dict:
+        """summary.json's content."""
+        last, cache = self.last, self.cache
+        return {
+            "run_dir": str(self.run_dir.absolute()),
+            "env": self.config.env,
+            "epochs": last.epoch_end if last else self.resume_epoch,
+            "env_steps_per_run": last.env_steps if last else None,
+            "wall_s": time.perf_counter() - self.t_start,
+            "interrupted": self.stop_signal is not None,
+            "status": self.status(),
+            "error": self.error,
+            "last_checkpoint": self.saved_epoch,
+            "eval_return": {k: v.tolist() for k, v in last.eval_metrics.items()} if last else {},
+            "first_chunk_s": self.first_chunk_s,
+            "compilation_cache": None
+            if cache is None
+            else {
+                "dir": str(Path(self.cfg.compilation_cache_dir).expanduser()),
+                **{k: round(cache[k] - self.cache_start[k], 3) for k in cache},
+            },
+        }
+
+    def finish(self) -> dict:
+        """Plots the learning curve, writes summary.json and prints where things are."""
+        run_dir = self.run_dir
+        png = (
+            self.logger.plot(title=f"{self.config.env}: {run_dir.name}")
+            if self.cfg.logging.plot
+            else None
         )
-        res = last_logged["res"]
-        if stop["signal"] and res is not None and last_saved["chunk"] != res.chunk:
-            save(res, state)  # the signal came after this chunk's checkpoint decision
-    except NonFiniteError as e:
-        ep = last_saved["epoch"]
-        kept = "no checkpoint" if ep is None else f"checkpoint {ep} in {run_dir / 'checkpoints'}"
-        error = str(e)
-        print(
-            f"\nerror: {e}. Kept untouched: {kept} and metrics.csv up to the last good chunk; "
-            f"once the cause is fixed, resume={run_dir} continues from it",
-            file=sys.stderr,
-        )
-        code = 3
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        if bar is not None:
-            bar.close()
-        saver.close()
-        logger.close()
-    png = logger.plot(title=f"{config.env}: {run_dir.name}") if cfg.logging.plot else None
-    last = last_logged["res"]
-    status = "interrupted" if stop["signal"] else ("time_limit" if stop["time_limit"] else "done")
-    status = "nonfinite" if code == 3 else status
-    summary = {
-        "run_dir": str(run_dir.absolute()),
-        "env": config.env,
-        "epochs": last.epoch_end if last else resume_epoch,
-        "env_steps_per_run": last.env_steps if last else None,
-        "wall_s": time.perf_counter() - t_start,
-        "interrupted": stop["signal"] is not None,
-        "status": status,
-        "error": error,
-        "last_checkpoint": last_saved["epoch"],
-        "eval_return": {k: v.tolist() for k, v in last.eval_metrics.items()} if last else {},
-        "first_chunk_s": first["s"],
-        "compilation_cache": None
-        if cache is None
-        else {
-            "dir": str(Path(cfg.compilation_cache_dir).expanduser()),
-            **{k: round(cache[k] - cache_start[k], 3) for k in cache},
-        },
-    }
-    ckpt.write_atomic(run_dir / "summary.json", json.dumps(summary, indent=2))
-    if stop["signal"] and code == 0:
-        print(
-            f"interrupted by signal {stop['signal']} after epoch {summary['epochs']} "
-            f"(checkpoint {last_saved['epoch']}); continue with: "
+        summary = self.summary()
+        ckpt.write_atomic(run_dir / "summary.json", json.dumps(summary, indent=2))
+        resume_hint = (
+            f"(checkpoint {self.saved_epoch}); continue with: "
             f"python -m experiments.run resume={run_dir}"
         )
-    if summary["status"] == "time_limit":
+        if self.stop_signal and self.code == 0:
+            print(
+                f"interrupted by signal {self.stop_signal} after epoch {summary['epochs']} "
+                + resume_hint
+            )
+        if summary["status"] == "time_limit":
+            print(
+                f"time limit of {self.limit:g} s reached after epoch {summary['epochs']} "
+                + resume_hint
+            )
         print(
-            f"time limit of {limit:g} s reached after epoch {summary['epochs']} "
-            f"(checkpoint {last_saved['epoch']}); continue with: "
-            f"python -m experiments.run resume={run_dir}"
+            f"results: {run_dir.absolute()} (metrics.csv, checkpoints/, "
+            f"{'learning_curve.png, ' if png else ''}tb/, summary.json)"
         )
-    print(
-        f"results: {run_dir.absolute()} (metrics.csv, checkpoints/, "
-        f"{'learning_curve.png, ' if png else ''}tb/, summary.json)"
-    )
-    if first["s"] is not None:
         c = summary["compilation_cache"]
-        how = (
-            "" if c is None else f"; compilation cache: {c['hits']} loaded, {c['written']} written"
-        )
-        print(f"first chunk after {first['s']:.1f} s (compile included{how})")
-    if last and "eval/episode_reward" in last.eval_metrics:
+        how = f"; compilation cache: {c['hits']} loaded, {c['written']} written" if c else ""
+        if self.first_chunk_s is not None:
+            print(f"first chunk after {self.first_chunk_s:.1f} s (compile included{how})")
+        self._print_eval()
+        summary["exit_code"] = self.code
+        return summary
+
+    def _print_eval(self) -> None:
+        """The final eval return: over all runs, per method, and the demonstrations'."""
+        last = self.last
+        if not (last and "eval/episode_reward" in last.eval_metrics):
+            return
         r = np.asarray(last.eval_metrics["eval/episode_reward"])
         print(f"final eval return: {r.mean():.2f} ± {r.std():.2f} over {len(r)} run(s)")
         by_method: dict[str, list[int]] = {}
-        for i in runs:
-            by_method.setdefault(logger.method_of(i), []).append(i)
+        for i in range(self.config.num_runs):
+            by_method.setdefault(self.logger.method_of(i), []).append(i)
         if len(by_method) > 1:
             for name, idx in by_method.items():
                 v = r[idx]
                 print(f"  {name}: {v.mean():.2f} ± {v.std():.2f} ({len(idx)} runs)")
-        if demo_info.get("expert_return") is not None:
-            print(f"  the demonstrations ({demo_info['path']}, {demo_info['episodes']} episodes) "
-                  f"return {demo_info['expert_return']:.1f} per episode")  # fmt: skip
-    summary["exit_code"] = code
-    return summary
+        info = self.demo_info
+        if info.get("expert_return") is not None:
+            print(f"  the demonstrations ({info['path']}, {info['episodes']} episodes) "
+                  f"return {info['expert_return']:.1f} per episode")  # fmt: skip
 
 
 def cli(argv: list[str] | None = None) -> None:

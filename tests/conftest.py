@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import pytest
 
-from demoppo_jax.lfd import DemoFrames
+from demoppo_jax.guidance import DemoFrames
 
 
 def make_reach_demos(n: int = 256, size: int = 2, seed: int = 0) -> DemoFrames:

@@ -44,7 +44,7 @@ def test_tiny_probe_reach(tmp_path, capsys):
     assert {"raw", "wrapped", "ours", "lfd", "seeds"} <= parts
     assert not any(r["what"] == "brax ppo.train" for r in rows)
     for r in rows:
-        if r["what"] in ("kmeans obs+act", "lfd.build_dp_batch"):
+        if r["what"] in ("kmeans obs+act", "kmeans D_p batch"):
             assert r["compile_s"] > 0
             continue
         assert math.isfinite(r["steps_per_s"]) and r["steps_per_s"] > 0, r

@@ -88,6 +88,20 @@ def test_resume_may_change_num_eval_envs(tmp_path):
     assert s["exit_code"] == 0 and s["epochs"] == 4 and len(_rows(d)) == 4
 
 
+def test_session_check_restores_without_writing(full_run):
+    """RunSession.check resolves resume=, validates and restores the state; it writes nothing."""
+    d, _ = full_run
+    before = _snapshot(d)
+    overrides = ["resume=" + str(d), "total_steps=320"]  # 10 epochs: 2 more to train
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        s = run_cli.RunSession(compose("config", overrides=overrides), overrides)
+        s.check()
+    assert s.run_dir == d and s.config.num_epochs == 10 and s.config.env == "probe_reach"
+    assert (s.resume_epoch, s.start_chunk, s.step, s.skipped) == (8, 4, 8, [])
+    assert not s.already_finished()
+    assert _snapshot(d) == before
+
+
 def test_existing_run_dir_is_refused_and_untouched(full_run):
     d, _ = full_run
     before = _snapshot(d)
@@ -173,6 +187,7 @@ def test_missing_default_demos_are_recorded_from_the_shipped_expert(
     ds = demos.load(tmp_path / "demos/probe_reach/expert.npz")
     assert ds.meta["num_episodes"] == 100 and ds.meta["env"] == "probe_reach"
     assert (d / "summary.json").exists()
+    assert ckpt.load_policy_params(d)[3]["epoch"] == 2  # separate D_p steps' state restores
 
 
 def test_second_start_loads_the_compilation_cache(tmp_path):

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from demoppo_jax import kmeans as km
+from demoppo_jax.guidance import kmeans as km
 
 
 def _np_lloyd(x, init, max_iters, tol):

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 from brax.training.acme import running_statistics
 
-from demoppo_jax import lfd, losses
+from demoppo_jax import losses
 from demoppo_jax.config import ConfigError, LfDConfig, PPOConfig, TrainConfig
-from demoppo_jax.lfd import DemoFrames
+from demoppo_jax.guidance import base
+from demoppo_jax.guidance.base import DemoFrames, EpochContext
+from demoppo_jax.guidance.kmeans import KMeansGuidance
 from demoppo_jax.networks import make_networks
 from demoppo_jax.train import make_train
 
@@ -43,14 +45,17 @@ def _demos(obs, act, seed=1):
 
 def _select(setup, cfg: LfDConfig, demos, ratio):
     net, _, vp, norm, e_obs, e_act = setup
-    capacity = lfd.max_demo_frames(ratio, N, 1)
+    method = KMeansGuidance(cfg, net, base.max_demo_frames(ratio, N, 1))
+    e_td = jnp.tile(jnp.float32([-1.0, 1.0]), N // 2)  # E's TD errors: mean 0, std 1
 
     @jax.jit
     def fn(key, vp, norm, demos, ratio):
-        return lfd.build_dp_batch(
-            key, cfg, net, vp, norm, e_obs, e_act, demos, capacity, ratio,
-            jnp.float32(0.0), jnp.float32(1.0), 0.99, 1.0,
+        ctx = EpochContext(
+            key=key, epoch=jnp.int32(0), ratio=ratio, e_obs=e_obs, e_action=e_act,
+            e_advantage=jnp.zeros((N,)), e_td=e_td, policy_params=None, value_params=vp,
+            normalizer=norm, demos=demos, gamma=0.99, reward_scaling=1.0,
         )  # fmt: skip
+        return method.batch(ctx)
 
     dp, m = fn(jax.random.PRNGKey(3), vp, norm, demos, jnp.float32(ratio))
     return dp, jax.tree.map(np.asarray, m)
@@ -143,13 +148,13 @@ def test_far_demos_select_nothing_and_loss_is_ppo(setup):
 )
 def test_scheduled_ratio(schedule, epoch, expected):
     cfg = LfDConfig(ratio=0.3, stop_epoch=10, schedule=schedule, decay=0.5)
-    got = lfd.scheduled_ratio(cfg, jnp.float32(0.3), jnp.int32(epoch))
+    got = base.scheduled_ratio(cfg, jnp.float32(0.3), jnp.int32(epoch))
     np.testing.assert_allclose(float(got), expected, rtol=1e-6, atol=1e-8)
 
 
 def test_scheduled_ratio_stop_epoch_zero_is_always_off():
     cfg = LfDConfig(ratio=0.3, stop_epoch=0, schedule="linear")
-    assert float(lfd.scheduled_ratio(cfg, jnp.float32(0.3), jnp.int32(0))) == 0.0
+    assert float(base.scheduled_ratio(cfg, jnp.float32(0.3), jnp.int32(0))) == 0.0
 
 
 @pytest.mark.parametrize(
@@ -166,14 +171,14 @@ def test_scheduled_ratio_stop_epoch_zero_is_always_off():
     ],
 )
 def test_max_demo_frames(ratio, batch, n_mb, expected):
-    assert lfd.max_demo_frames(ratio, batch, n_mb) == expected
+    assert base.max_demo_frames(ratio, batch, n_mb) == expected
 
 
 def test_capacity_covers_active_frames():
     # The float32 active count floor(ratio * |E|) never exceeds the capacity.
     for ratio in (0.1, 0.2, 0.3, 0.7, 1.0 / 3.0):
         for batch in (10, 100, 1000, 4096):
-            cap = lfd.max_demo_frames(ratio, batch, 1)
+            cap = base.max_demo_frames(ratio, batch, 1)
             assert float(jnp.floor(jnp.float32(ratio) * batch)) <= cap
 
 

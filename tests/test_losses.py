@@ -14,7 +14,7 @@ from brax.training.acme import running_statistics
 
 from demoppo_jax import losses
 from demoppo_jax.config import PPOConfig, TrainConfig
-from demoppo_jax.lfd import DpBatch
+from demoppo_jax.guidance.base import AuxBatch, weighted_loglik
 from demoppo_jax.networks import make_networks
 from demoppo_jax.train import make_train
 
@@ -118,10 +118,10 @@ def _tiny_net_and_data(mask):
     norm = running_statistics.update(
         net.init_normalizer(), jnp.asarray(rng.normal(1.0, 2.0, size=(64, 3)), jnp.float32)
     )
-    dp = DpBatch(
+    dp = AuxBatch(
         obs=jnp.asarray(rng.normal(size=(m, 3)), jnp.float32),
         raw_action=jnp.asarray(rng.uniform(-1, 1, size=(m, 2)), jnp.float32),
-        advantage=jnp.asarray(rng.normal(size=(m,)), jnp.float32),
+        weight=jnp.asarray(rng.normal(size=(m,)), jnp.float32),
         mask=jnp.asarray(mask, jnp.float32),
     )
     batch = losses.PPOBatch(
@@ -134,9 +134,15 @@ def _tiny_net_and_data(mask):
     return net, pp, norm, dp, batch
 
 
+def _lfd_term(p, norm, dp, net):
+    """Eq. 5's term computed apart from policy_loss: its own forward pass over the D_p rows."""
+    mean, log_std = net.dist_params(p, norm, dp.obs)
+    return weighted_loglik(dp, net.raw_log_prob(dp.raw_action, mean, log_std), "unclipped", 0.2)
+
+
 def test_lfd_term_zero_mask_is_exactly_zero_and_loss_is_ppo():
     net, pp, norm, dp, batch = _tiny_net_and_data([0.0] * 6)
-    term, _ = jax.jit(lambda p: losses.lfd_term(p, norm, dp, net))(pp)
+    term, _ = jax.jit(lambda p: _lfd_term(p, norm, dp, net))(pp)
     assert float(term) == 0.0
     ploss = _jit_policy_loss(net, 0.2, 0.01)
     (loss_dp, m_dp), g_dp = jax.jit(
@@ -163,14 +169,14 @@ def test_policy_loss_with_dp_is_ppo_plus_lfd_term():
 
     def apart(p):
         ppo, _ = ploss(p, norm, batch, None)
-        return ppo + coef * losses.lfd_term(p, norm, dp, net)[0]
+        return ppo + coef * _lfd_term(p, norm, dp, net)[0]
 
     (joint, m), g_joint = jax.jit(
         jax.value_and_grad(lambda p: ploss(p, norm, batch, dp), has_aux=True)
     )(pp)
     sep, g_sep = jax.jit(jax.value_and_grad(apart))(pp)
     np.testing.assert_allclose(joint, sep, rtol=1e-6)
-    np.testing.assert_allclose(m["lfd/loss"], losses.lfd_term(pp, norm, dp, net)[0], rtol=1e-6)
+    np.testing.assert_allclose(m["lfd/loss"], _lfd_term(pp, norm, dp, net)[0], rtol=1e-6)
     jax.tree.map(
         lambda a, b: np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-7), g_joint, g_sep
     )
@@ -179,7 +185,7 @@ def test_policy_loss_with_dp_is_ppo_plus_lfd_term():
 def test_lfd_term_gradient_is_eq5():
     mask = [1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0]
     net, pp, norm, dp, _ = _tiny_net_and_data(mask)
-    grad = jax.jit(jax.grad(lambda p: losses.lfd_term(p, norm, dp, net)[0]))(pp)
+    grad = jax.jit(jax.grad(lambda p: _lfd_term(p, norm, dp, net)[0]))(pp)
 
     # By hand: -(1 / N_Dp) sum_{i in D_p} A_i grad log pi(a_i | s_i), one frame at a time.
     def logp_one(p, s, a):
@@ -193,7 +199,7 @@ def test_lfd_term_gradient_is_eq5():
         if w == 0:
             continue
         g = grad_logp_one(pp, dp.obs[i], dp.raw_action[i])
-        w_i = dp.advantage[i] / n_dp
+        w_i = dp.weight[i] / n_dp
         expected = jax.tree.map(lambda e, gi, w=w_i: e - w * gi, expected, g)
     jax.tree.map(
         lambda a, b: np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6), grad, expected
@@ -323,14 +329,14 @@ def test_dp_term_forms_by_hand():
     # is masked out. unclipped: -(1*lp0 - 2*lp1) / 2.
     # clipped (eps 0.2): min(1.5*1, 1.2*1) = 1.2 and min(0.5*-2, 0.8*-2) = -1.6 -> -(1.2-1.6)/2
     logp = jnp.array([-0.9, -1.4, -1.4])
-    dp = DpBatch(
+    dp = AuxBatch(
         obs=jnp.zeros((3, 1)), raw_action=jnp.zeros((3, 1)),
-        advantage=jnp.array([1.0, -2.0, 3.0]), mask=jnp.array([1.0, 1.0, 0.0]),
+        weight=jnp.array([1.0, -2.0, 3.0]), mask=jnp.array([1.0, 1.0, 0.0]),
         log_prob=logp - jnp.log(jnp.array([1.5, 0.5, 1.1])),
     )  # fmt: skip
     want = {"unclipped": -(-0.9 + 2.8) / 2, "clipped": 0.2, "separate": 0.0}
     for i, (form, value) in enumerate(want.items()):
         for mode in (form, jnp.int32(i)):  # static name and traced index agree
-            term, mean_logp = losses.dp_term(dp, logp, mode, 0.2)
+            term, mean_logp = weighted_loglik(dp, logp, mode, 0.2)
             np.testing.assert_allclose(term, value, rtol=1e-6, atol=1e-7, err_msg=form)
             np.testing.assert_allclose(mean_logp, -1.15, rtol=1e-6)

@@ -40,7 +40,7 @@ import envs
 from demoppo_jax import checkpoint as ckpt
 from demoppo_jax import demos as demos_lib
 from demoppo_jax.config import ConfigError, LfDConfig, PPOConfig, TrainConfig
-from demoppo_jax.lfd import DemoFrames
+from demoppo_jax.guidance import DemoFrames
 from demoppo_jax.loop import HEALTH_KEYS, NonFiniteError, first_nonfinite
 from demoppo_jax.train import make_train
 from envs.probe import ProbeReach

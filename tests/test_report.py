@@ -167,6 +167,21 @@ def test_methods_by_lfd_settings_and_diagnostics(tmp_path):
     assert "| hopper | PPO | whole run | 200 | n/a |" in diag
 
 
+def test_guidance_methods_in_one_table(tmp_path):
+    """PPO and several lfd.method runs of one env: one table, each method named; a run written
+    before lfd.method existed is the kmeans method (DemoPPO)."""
+    a = write_run(tmp_path / "a", {0.0: ppo_curve, 0.2: fast_curve})  # no lfd.method key
+    b = write_run(tmp_path / "b", {0.2: fast_curve}, extra={"lfd.method": "dapg"})
+    c = write_run(tmp_path / "c", {0.2: fast_curve}, extra={"lfd.method": "bc_init"})
+    d = write_run(tmp_path / "d", {0.2: fast_curve}, extra={"lfd.method": "kmeans"})
+    rp.report([str(a), str(b), str(c)], tmp_path / "out", resamples=200, plots=False)
+    assert {r["method"] for r in table(tmp_path / "out")} == {
+        "DemoPPO (ratio 0.2)", "DAPG (ratio 0.2)", "BC init + PPO (ratio 0.2)",
+    }  # fmt: skip
+    with pytest.raises(rp.ReportError, match="appear twice"):  # d's kmeans runs are a's
+        rp.report([str(a), str(d)], tmp_path / "out2", resamples=200, plots=False)
+
+
 @pytest.mark.parametrize(
     "case, match",
     [

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from demoppo_jax.config import LfDConfig, PPOConfig, TrainConfig
-from demoppo_jax.lfd import DemoFrames
+from demoppo_jax.guidance import DemoFrames
 from demoppo_jax.train import make_train
 
 assert len(jax.devices()) == 2, jax.devices()

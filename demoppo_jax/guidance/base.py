@@ -1,0 +1,207 @@
+"""The guidance seam: what every demonstration method receives and returns.
+
+Each epoch the trainer hands a method an ``EpochContext`` (E, the normaliser, the critic, the
+key, the epoch, this run's settings) and gets back a fixed-shape ``AuxBatch`` of demo rows
+with a mask and per-row weights, plus metrics. ``losses.policy_loss`` evaluates those rows in
+the same forward pass as E's minibatch and adds the method's ``term``. A method may also
+``pretrain`` the policy before the first epoch (behaviour cloning).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from demoppo_jax.config import TERMS, LfDConfig
+
+
+@struct.dataclass
+class DemoFrames:
+    """Demonstration frames on device: {s, s', r, a} plus termination."""
+
+    obs: jax.Array  # [N, obs_size]
+    next_obs: jax.Array  # [N, obs_size]
+    action: jax.Array  # [N, action_size] in [-1, 1]
+    reward: jax.Array  # [N]
+    terminated: jax.Array  # [N] float
+
+
+@struct.dataclass
+class AuxBatch:
+    """Fixed-shape demo rows of one epoch: the policy's log-likelihood of them enters the loss."""
+
+    obs: jax.Array  # [M, obs_size] raw observations
+    raw_action: jax.Array  # [M, action_size] pre-transform actions (log-prob target)
+    weight: jax.Array  # [M] per-row weight (kmeans: the D_p advantage)
+    mask: jax.Array  # [M] 1.0 = the row counts
+    log_prob: jax.Array | None = None  # [M] log pi_old(raw_action | obs) (clipped term only)
+
+
+@struct.dataclass
+class EpochContext:
+    """One run's epoch as a guidance method sees it (E flattened to [N, ...])."""
+
+    key: jax.Array
+    epoch: jax.Array  # [] int32 epochs completed before this one
+    ratio: jax.Array  # [] the scheduled ratio in force (0 once guidance is off)
+    e_obs: jax.Array  # [N, obs_size] raw observations of E
+    e_action: jax.Array  # [N, action_size] env actions of E
+    e_advantage: jax.Array  # [N] E's (normalised) GAE advantages
+    e_td: jax.Array  # [N] E's one-step TD errors under the critic
+    policy_params: Any
+    value_params: Any
+    normalizer: Any  # already updated with E
+    demos: DemoFrames
+    gamma: jax.Array | float
+    reward_scaling: jax.Array | float
+    hparams: dict = struct.field(default_factory=dict)  # this run's swept settings
+
+
+def knob(cfg, hp: dict | None, key: str):
+    """Setting ``key`` ("lfd.coef") of this run: traced from ``hp`` when swept, else static."""
+    if hp is not None and key in hp:
+        return hp[key]
+    return getattr(cfg, key.split(".", 1)[1])
+
+
+def select_mode(mode, options: tuple[str, ...], values: dict[str, jax.Array]) -> jax.Array:
+    """``values[mode]``; ``mode`` is a static name or a traced index into ``options``."""
+    if isinstance(mode, str):
+        return values[mode]
+    out = values[options[-1]]
+    for i in range(len(options) - 2, -1, -1):
+        out = jnp.where(mode == i, values[options[i]], out)
+    return out
+
+
+def num_holdout(cfg: LfDConfig, n_frames: int) -> int:
+    """Demo frames held out of sampling (the last ones): floor(holdout * N), < N."""
+    return min(int(cfg.holdout * n_frames), n_frames - 1)
+
+
+def max_demo_frames(max_ratio: float, batch_size: int, num_minibatches: int) -> int:
+    """Static aux-batch capacity: ceil(ratio * |E|), rounded up to a multiple of the minibatches."""
+    n = max(1, math.ceil(max_ratio * batch_size))
+    return math.ceil(n / num_minibatches) * num_minibatches
+
+
+def scheduled_ratio(
+    cfg: LfDConfig, ratio: jax.Array, epoch: jax.Array, hp: dict | None = None
+) -> jax.Array:
+    """The ratio in force at ``epoch``: scheduled while epoch < stop_epoch, 0 afterwards."""
+    e = epoch.astype(jnp.float32)
+    stop = knob(cfg, hp, "lfd.stop_epoch")
+    if cfg.schedule == "linear":
+        factor = jnp.maximum(0.0, 1.0 - e / jnp.maximum(stop, 1))
+    elif cfg.schedule == "exponential":
+        factor = knob(cfg, hp, "lfd.decay") ** e
+    else:
+        factor = jnp.ones(())
+    return jnp.where(epoch < stop, ratio * factor, 0.0)
+
+
+def demo_target(cfg: LfDConfig, networks, action: jax.Array, hp: dict | None) -> jax.Array:
+    """The policy's raw (pre-transform) target for demo actions clipped to +-lfd.action_limit."""
+    limit = knob(cfg, hp, "lfd.action_limit")
+    return networks.env_action_to_raw(jnp.clip(action, -limit, limit))
+
+
+def sample_frames(key: jax.Array, cfg: LfDConfig, demos: DemoFrames, n: int):
+    """``n`` demo frames drawn uniformly with replacement, never the held-out ones."""
+    n_demo = demos.obs.shape[0]
+    idx = jax.random.randint(key, (n,), 0, n_demo - num_holdout(cfg, n_demo))
+    return jax.tree.map(lambda x: x[idx], demos)
+
+
+def active_rows(ratio: jax.Array, n_e: int, capacity: int) -> tuple[jax.Array, jax.Array]:
+    """(mask of the first floor(ratio * |E|) of ``capacity`` rows, their number)."""
+    n_active = jnp.floor(ratio * n_e)
+    return (jnp.arange(capacity) < n_active).astype(jnp.float32), n_active
+
+
+def uniform_rows(cfg: LfDConfig, networks, capacity: int, ctx: EpochContext, weight, shown):
+    """The first floor(ratio * |E|) of ``capacity`` uniformly drawn demo frames, every one with
+    row weight ``weight`` (no selection): (AuxBatch, metrics; ``shown`` as lfd/weight)."""
+    d = sample_frames(ctx.key, cfg, ctx.demos, capacity)
+    mask, _ = active_rows(ctx.ratio, ctx.e_obs.shape[0], capacity)
+    raw = demo_target(cfg, networks, d.action, ctx.hparams)
+    aux = AuxBatch(obs=d.obs, raw_action=raw, weight=jnp.full((capacity,), weight, jnp.float32),
+                   mask=mask)  # fmt: skip
+    metrics = {"lfd/ratio": ctx.ratio, "lfd/sampled": jnp.sum(mask),
+               "lfd/selected": jnp.sum(mask), "lfd/weight": shown}  # fmt: skip
+    return aux, metrics
+
+
+def weighted_loglik(aux: AuxBatch, logp: jax.Array, form, clip_eps) -> tuple[jax.Array, jax.Array]:
+    """The aux rows' loss term in form ``form`` (``lfd.term``; a name or a traced index).
+
+    unclipped: -(1/|rows|) sum w log pi(a|s) (eq. 5 when w = A). clipped: PPO's clipped
+    surrogate on the rows, -(1/|rows|) sum min(r w, clip(r, 1 -+ eps) w), r = pi / pi_old; its
+    gradient at r = 1 equals the unclipped one's. separate: 0 here (its own steps follow PPO's,
+    ``Trainer._sgd``). Masked rows do not count; with none the term is exactly 0.
+    Returns (term, mean log-prob over the counted rows).
+    """
+    n = jnp.maximum(jnp.sum(aux.mask), 1.0)
+    terms = {
+        "unclipped": -jnp.sum(aux.mask * aux.weight * logp) / n,
+        "separate": jnp.zeros(()),
+    }
+    if aux.log_prob is not None:
+        r = jnp.exp(logp - aux.log_prob)
+        surr = jnp.minimum(r * aux.weight, jnp.clip(r, 1 - clip_eps, 1 + clip_eps) * aux.weight)
+        terms["clipped"] = -jnp.sum(aux.mask * surr) / n
+    return select_mode(form, TERMS, terms), jnp.sum(aux.mask * logp) / n
+
+
+def holdout_logprob(cfg: LfDConfig, networks, policy_params, normalizer, demos: DemoFrames,
+                    hp: dict | None = None) -> jax.Array:  # fmt: skip
+    """Mean log pi(a|s) over the held-out demo frames (NaN when none are held out)."""
+    k = num_holdout(cfg, demos.obs.shape[0])
+    if k < 1:
+        return jnp.array(jnp.nan, jnp.float32)
+    mean, log_std = networks.dist_params(policy_params, normalizer, demos.obs[-k:])
+    raw = demo_target(cfg, networks, demos.action[-k:], hp)
+    return jnp.mean(networks.raw_log_prob(raw, mean, log_std))
+
+
+def frames_from_dataset(dataset) -> DemoFrames:
+    """``demoppo_jax.demos.DemoDataset`` -> the trainer's ``DemoFrames``."""
+    return DemoFrames(
+        obs=jnp.asarray(dataset.obs, jnp.float32),
+        next_obs=jnp.asarray(dataset.next_obs, jnp.float32),
+        action=jnp.asarray(dataset.action, jnp.float32),
+        reward=jnp.asarray(dataset.reward, jnp.float32),
+        terminated=jnp.asarray(dataset.terminated, jnp.float32),
+    )
+
+
+class Guidance:
+    """A demonstration method. ``batch`` builds the epoch's aux rows (None: no term this
+    method); ``term`` is their loss; ``pretrains`` says whether ``pretrain`` runs before the
+    first epoch. Every array shape is static; swept settings arrive traced in ``hparams``."""
+
+    name: ClassVar[str]
+    uses_batch: ClassVar[bool] = True  # False: no aux rows in any epoch (plain PPO after init)
+
+    def __init__(self, cfg: LfDConfig, networks, capacity: int):
+        self.cfg, self.networks, self.capacity = cfg, networks, capacity
+
+    def pretrains(self) -> bool:
+        return self.cfg.bc_pretrain
+
+    def pretrain(self, key, policy_params, normalizer, demos: DemoFrames, hp: dict):
+        """Behaviour cloning before the first epoch: (policy params, normaliser, BC losses)."""
+        from demoppo_jax.guidance.bc import behaviour_cloning
+
+        return behaviour_cloning(key, self.cfg, self.networks, policy_params, normalizer, demos, hp)
+
+    def batch(self, ctx: EpochContext) -> tuple[AuxBatch | None, dict[str, jax.Array]]:
+        raise NotImplementedError
+
+    def term(self, aux: AuxBatch, logp: jax.Array, form, clip_eps):
+        """(loss term, mean log-prob of the counted rows) of the policy's ``logp`` of them."""
+        return weighted_loglik(aux, logp, form, clip_eps)

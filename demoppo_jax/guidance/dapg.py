@@ -1,0 +1,35 @@
+"""DAPG (Rajeswaran et al. 2018, "Learning complex dexterous manipulation with deep RL and
+demonstrations", eq. 6) on PPO's surrogate: every epoch the demo frames enter the policy
+gradient with weight w = lambda0 * lambda1^k, k the epoch, with no selection:
+
+    g = sum_{E} grad log pi(a|s) A(s,a) + sum_{D} grad log pi(a|s) w(s,a)
+
+As a loss per E frame (PPO's surrogate is a mean over E): -(1/|E|) sum_D w log pi(a|s) over
+``ratio * |E|`` uniformly drawn demo frames. ``lfd.dapg_weight=paper`` multiplies w by the
+largest advantage of E (the paper's w = lambda0 lambda1^k max_E A); ``code`` leaves it out, as
+the released mjrl ``DAPG.train_from_paths`` does (its agent advantages are standardised, like
+ours). lambda0 = 0.01, lambda1 = 0.95: hand_dapg's dapg/examples/dapg.txt. With
+``lfd.bc_pretrain=true`` the policy is behaviour-cloned first, as in the original.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from demoppo_jax.guidance.base import EpochContext, Guidance, knob, uniform_rows
+
+
+class DAPG(Guidance):
+    """``lfd.method=dapg``."""
+
+    name = "dapg"
+
+    def batch(self, ctx: EpochContext):
+        cfg, hp, n = self.cfg, ctx.hparams, ctx.e_obs.shape[0]
+        k = ctx.epoch.astype(jnp.float32)
+        w = knob(cfg, hp, "lfd.dapg_lambda0") * knob(cfg, hp, "lfd.dapg_lambda1") ** k
+        if cfg.dapg_weight == "paper":
+            w = w * jnp.max(ctx.e_advantage)
+        # the loss term is a mean over the counted rows: n_active / |E| makes it a sum / |E|
+        n_active = jnp.floor(ctx.ratio * n)
+        return uniform_rows(cfg, self.networks, self.capacity, ctx, w * n_active / n, w)

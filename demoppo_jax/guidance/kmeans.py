@@ -1,0 +1,184 @@
+"""The paper's method (section III): D_p selected by K-means similarity to E.
+
+Each epoch: K-means (Lloyd's algorithm, k-means++ or sampled initialisation) over E's normalised
+observations and, separately, its actions; sample ``ratio * |E|`` demo frames (a static maximum
+with a mask, so the ratio may be traced); a frame is *promising* when its distance to the
+nearest observation centroid AND to the nearest action centroid are both within H. Its weight
+in eq. 5 is its advantage. Shapes are static (N points, K clusters); empty clusters keep their
+previous centroid; Lloyd stops when the largest centroid shift is at most ``tol`` or after
+``max_iters`` iterations.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from demoppo_jax.config import ADVANTAGES
+from demoppo_jax.gae import td_error
+from demoppo_jax.guidance.base import (
+    AuxBatch,
+    EpochContext,
+    Guidance,
+    active_rows,
+    demo_target,
+    knob,
+    sample_frames,
+    select_mode,
+)
+
+
+@struct.dataclass
+class KMeansResult:
+    centroids: jax.Array  # [K, D]
+    assignments: jax.Array  # [N] int32
+    inertia: jax.Array  # [] sum of squared distances to the assigned centroid
+    iterations: jax.Array  # [] int32 Lloyd iterations run
+
+
+def sq_distances(x: jax.Array, c: jax.Array) -> jax.Array:
+    """[N, D], [K, D] -> [N, K] squared Euclidean distances (clamped at 0)."""
+    d = jnp.sum(x * x, -1)[:, None] - 2.0 * x @ c.T + jnp.sum(c * c, -1)[None, :]
+    return jnp.maximum(d, 0.0)
+
+
+def nearest_distance(x: jax.Array, c: jax.Array) -> jax.Array:
+    """[N, D], [K, D] -> [N] Euclidean distance to the nearest centroid."""
+    return jnp.sqrt(jnp.min(sq_distances(x, c), axis=-1))
+
+
+def _init_random(key, x, k):
+    idx = jax.random.choice(key, x.shape[0], (k,), replace=False)
+    return x[idx]
+
+
+def _init_kmeans_pp(key, x, k):
+    """k-means++: each next centroid drawn with probability proportional to D(x)^2."""
+    n = x.shape[0]
+    key, k0 = jax.random.split(key)
+    first = x[jax.random.randint(k0, (), 0, n)]
+    cents = jnp.zeros((k, x.shape[1]), x.dtype).at[0].set(first)
+    d2 = jnp.sum((x - first) ** 2, -1)
+
+    def body(i, carry):
+        cents, d2, key = carry
+        key, ki = jax.random.split(key)
+        total = jnp.sum(d2)
+        # All points coincide with chosen centroids -> fall back to uniform choice.
+        logits = jnp.where(total > 0, jnp.log(jnp.maximum(d2, 1e-30)), jnp.zeros_like(d2))
+        idx = jax.random.categorical(ki, logits)
+        c = x[idx]
+        return cents.at[i].set(c), jnp.minimum(d2, jnp.sum((x - c) ** 2, -1)), key
+
+    cents, _, _ = jax.lax.fori_loop(1, k, body, (cents, d2, key))
+    return cents
+
+
+def kmeans(
+    key: jax.Array,
+    x: jax.Array,
+    k: int,
+    max_iters: int = 25,
+    tol: float = 1e-4,
+    init: str = "kmeans++",
+) -> KMeansResult:
+    """Clusters x [N, D] into k groups."""
+    x = x.astype(jnp.float32)
+    cents = _init_kmeans_pp(key, x, k) if init == "kmeans++" else _init_random(key, x, k)
+
+    def assign(c):
+        return jnp.argmin(sq_distances(x, c), axis=-1)
+
+    def update(c):
+        a = assign(c)
+        onehot = jax.nn.one_hot(a, k, dtype=x.dtype)  # [N, K]
+        counts = onehot.sum(0)
+        sums = onehot.T @ x
+        new = jnp.where(counts[:, None] > 0, sums / jnp.maximum(counts, 1.0)[:, None], c)
+        return new
+
+    def cond(carry):
+        _, shift, i = carry
+        return (i < max_iters) & (shift > tol)
+
+    def body(carry):
+        c, _, i = carry
+        new = update(c)
+        shift = jnp.max(jnp.sqrt(jnp.sum((new - c) ** 2, -1)))
+        return new, shift, i + 1
+
+    cents, _, iters = jax.lax.while_loop(cond, body, (cents, jnp.array(jnp.inf), jnp.array(0)))
+    d2 = sq_distances(x, cents)
+    a = jnp.argmin(d2, axis=-1)
+    inertia = jnp.sum(jnp.min(d2, axis=-1))
+    return KMeansResult(cents, a.astype(jnp.int32), inertia, iters.astype(jnp.int32))
+
+
+def _threshold(cfg, own_dist: jax.Array, hp: dict | None) -> jax.Array:
+    h = knob(cfg, hp, "lfd.threshold")
+    if cfg.threshold_mode == "quantile":
+        return jnp.quantile(own_dist, h)
+    return jnp.asarray(h, jnp.float32)
+
+
+class KMeansGuidance(Guidance):
+    """``lfd.method=kmeans``: the paper's D_p selection, rows weighted by their advantage."""
+
+    name = "kmeans"
+
+    def batch(self, ctx: EpochContext):
+        """D_p of one epoch. D_p's one-step TD errors are standardised with E's own (same
+        critic), so A > 0 means "better than the agent's average transition" (GAE statistics
+        would mix a multi-step estimator into a one-step one and flip the sign while the critic
+        is still untrained)."""
+        cfg, net, hp, cap = self.cfg, self.networks, ctx.hparams, self.capacity
+        k_sub, k_obs, k_act, k_demo = jax.random.split(ctx.key, 4)
+        n = ctx.e_obs.shape[0]
+        # SUBSAMPLE E FOR K-MEANS
+        m = min(n, cfg.kmeans_max_points)
+        if m < n:
+            idx = jax.random.choice(k_sub, n, (m,), replace=False)
+            x_obs, x_act = ctx.e_obs[idx], ctx.e_action[idx]
+        else:
+            x_obs, x_act = ctx.e_obs, ctx.e_action
+        x_obs = net.normalize(ctx.normalizer, x_obs)
+        k_a = cfg.num_action_clusters or cfg.num_clusters
+        # K-MEANS OVER OBSERVATIONS AND, SEPARATELY, ACTIONS
+        ko = kmeans(k_obs, x_obs, cfg.num_clusters, cfg.kmeans_iters, cfg.kmeans_tol,
+                    cfg.kmeans_init)  # fmt: skip
+        ka = kmeans(k_act, x_act, k_a, cfg.kmeans_iters, cfg.kmeans_tol, cfg.kmeans_init)
+        h_obs = _threshold(cfg, nearest_distance(x_obs, ko.centroids), hp)
+        h_act = _threshold(cfg, nearest_distance(x_act, ka.centroids), hp)
+        # SAMPLE DEMO FRAMES (NOT THE HELD-OUT ONES) AND SELECT D_p
+        d = sample_frames(k_demo, cfg, ctx.demos, cap)
+        active, n_active = active_rows(ctx.ratio, n, cap)
+        dist_obs = nearest_distance(net.normalize(ctx.normalizer, d.obs), ko.centroids)
+        dist_act = nearest_distance(d.action, ka.centroids)
+        mask = active * ((dist_obs <= h_obs) & (dist_act <= h_act)).astype(jnp.float32)
+        # ADVANTAGES OF D_p FRAMES
+        mode = knob(cfg, hp, "lfd.advantage")
+        adv = {"constant": jnp.full((cap,), knob(cfg, hp, "lfd.advantage_constant"), jnp.float32)}
+        if not (isinstance(mode, str) and mode == "constant"):
+            v = net.value_apply(ctx.value_params, ctx.normalizer, d.obs)
+            v_next = net.value_apply(ctx.value_params, ctx.normalizer, d.next_obs)
+            td = td_error(d.reward * ctx.reward_scaling, v, v_next, d.terminated, ctx.gamma)
+            adv["td"] = (td - jnp.mean(ctx.e_td)) / (jnp.std(ctx.e_td) + 1e-8)
+            adv["td_positive"] = jnp.maximum(adv["td"], 0.0)
+        adv = jax.lax.stop_gradient(select_mode(mode, ADVANTAGES, adv))
+        n_sel = jnp.sum(mask)
+        metrics = {
+            "lfd/ratio": ctx.ratio,
+            "lfd/sampled": jnp.sum(active),
+            "lfd/selected": n_sel,
+            "lfd/selected_frac": n_sel / jnp.maximum(n_active, 1.0),
+            "lfd/obs_inertia": ko.inertia / m,
+            "lfd/act_inertia": ka.inertia / m,
+            "lfd/obs_kmeans_iters": ko.iterations.astype(jnp.float32),
+            "lfd/act_kmeans_iters": ka.iterations.astype(jnp.float32),
+            "lfd/obs_threshold": h_obs,
+            "lfd/act_threshold": h_act,
+            "lfd/dp_advantage": jnp.sum(mask * adv) / jnp.maximum(n_sel, 1.0),
+        }
+        raw = demo_target(cfg, net, d.action, hp)  # selection used the actions as recorded
+        return AuxBatch(obs=d.obs, raw_action=raw, weight=adv, mask=mask), metrics
