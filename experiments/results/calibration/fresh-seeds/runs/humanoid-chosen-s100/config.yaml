@@ -111,9 +111,9 @@ sweep:
     network_precision: null
 num_eval_envs: 4
 num_devices: 1
-resume: null
+resume: runs/calib/humanoid-chosen-s100
 init_from: null
 overwrite: false
 matmul_precision: highest
-time_limit_s: 4700.0
+time_limit_s: 6600.0
 compilation_cache_dir: ~/.cache/demoppo_jax/xla
