@@ -32,13 +32,64 @@ def run_compose_app(config_name: str, fn, argv: list[str] | None = None):
     argv = sys.argv[1:] if argv is None else argv
     try:
         with initialize_config_dir(config_dir=str(conf_dir.absolute()), version_base="1.3"):
-            return fn(compose(config_name, overrides=argv))
+            try:
+                cfg = compose(config_name, overrides=argv)
+            except Exception as e:
+                if type(e).__module__.startswith(("hydra", "omegaconf")):
+                    msg = _unknown_key(config_name, argv, e) or hydra_error_line(e)
+                    raise UserError(msg) from None
+                raise
+            _check_added_keys(config_name, argv)
+            return fn(cfg)
     except UserError as e:
         fail(str(e))
-    except Exception as e:  # Hydra/OmegaConf override errors
-        if type(e).__module__.startswith(("hydra", "omegaconf")):
-            fail(hydra_error_line(e))
-        raise
+
+
+def _key_of(override: str) -> str:
+    return override.split("=", 1)[0].lstrip("+~")
+
+
+def _valid_keys(config_name: str, argv: list[str], key: str) -> tuple[str, list[str] | None]:
+    """(parent path, the keys it holds in the config composed from ``argv``; None: free-form)."""
+    from hydra import compose
+    from omegaconf import DictConfig, OmegaConf
+
+    parent = key.rsplit(".", 1)[0] if "." in key else ""
+    base = compose(config_name, overrides=argv)
+    node = OmegaConf.select(base, parent) if parent else base
+    if not isinstance(node, DictConfig) or len(node) == 0:
+        return parent, None
+    return parent, [k for k in node.keys() if k != "hydra"]
+
+
+def _unknown_msg(key: str, parent: str, valid: list[str]) -> str:
+    where = f"valid {parent} keys" if parent else "valid keys"
+    return f"unknown key {key}; {where}: {', '.join(str(k) for k in valid)}"
+
+
+def _unknown_key(config_name: str, argv: list[str], e: Exception) -> str | None:
+    """``key=v`` for a key the config lacks: Hydra advises ``+key=v``, which would add it
+    unread; name the keys that exist instead."""
+    text = str(e)
+    if "Could not override '" not in text or "use +" not in text:
+        return None
+    key = text.split("Could not override '", 1)[1].split("'", 1)[0]
+    rest = [o for o in argv if _key_of(o) != key]
+    parent, valid = _valid_keys(config_name, rest, key)
+    return _unknown_msg(key, parent, valid) if valid else None
+
+
+def _check_added_keys(config_name: str, argv: list[str]) -> None:
+    """``+key=v`` may add a key only inside a free-form (empty by default) dict such as
+    ``env.overrides``: elsewhere the key would be added and never read."""
+    for o in argv:
+        key = _key_of(o)
+        if not o.startswith("+") or key.startswith("hydra"):
+            continue
+        rest = [x for x in argv if x is not o]
+        parent, valid = _valid_keys(config_name, rest, key)
+        if valid is not None and key.rsplit(".", 1)[-1] not in valid:
+            raise UserError(_unknown_msg(key, parent, valid))
 
 
 def hydra_error_line(e: Exception) -> str:

@@ -4,7 +4,7 @@
 
 Loads (and so fully validates, checksum included) the file, prints a readable summary and
 optionally saves a histogram of the episode returns. A bad file gives a one-line
-``error: ...`` on stderr and exit status 1.
+``error: ...`` on stderr and exit status 2, like every command's bad input.
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ds = demos.load(args.file, env=args.env)
     except demos.DemoDatasetError as e:
         print(f"error: {e}", file=sys.stderr)
-        return 1
+        return 2
     s = demos.summary(ds)
     if args.json:
         print(json.dumps(s, indent=2))
@@ -102,7 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
         except (OSError, ValueError) as e:
             print(f"error: cannot save plot {args.plot}: {e}", file=sys.stderr)
-            return 1
+            return 2
         print(f"saved return histogram to {out}", file=sys.stderr if args.json else sys.stdout)
     return 0
 

@@ -234,7 +234,8 @@ def test_sweep_runs_as_one_program_and_logs_each_runs_values(tmp_path):
     "argv,match",
     [
         (["env=antt"], r"Could not find 'env/antt'; valid: ant, hopper, humanoid"),
-        (["lfd.ratoi=0.2"], r"Key 'ratoi' not in 'LfDSchema'; valid: ratio, demos"),
+        (["lfd.ratoi=0.2"], r"unknown key lfd.ratoi; valid lfd keys: ratio, demos"),
+        (["+bogus=1"], r"unknown key bogus; valid keys: env, ppo, lfd"),  # would be unread
         (["+lfd.ratoi=0.2"], r"unknown key lfd.ratoi; valid lfd keys: ratio, demos"),
         (["seeds=abc"], r"seeds=abc: Value 'abc' of type 'str' could not be converted"),
     ],

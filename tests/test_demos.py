@@ -534,10 +534,10 @@ def test_inspect_cli_good_file(good_file, tmp_path, capsys):
 def test_inspect_cli_bad_file(good_file, tmp_path, capsys):
     bad = tmp_path / "bad.npz"
     bad.write_bytes(good_file.read_bytes()[:200])
-    assert inspect_demos.main([str(bad)]) == 1
+    assert inspect_demos.main([str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error:") and str(bad) in err and "\n" not in err
-    assert inspect_demos.main([str(good_file), "--env", "ant"]) == 1
+    assert inspect_demos.main([str(good_file), "--env", "ant"]) == 2
     assert "expected 'ant'" in capsys.readouterr().err
 
     proc = subprocess.run(
@@ -547,7 +547,7 @@ def test_inspect_cli_bad_file(good_file, tmp_path, capsys):
         text=True,
         timeout=120,
     )
-    assert proc.returncode == 1
+    assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().splitlines()[-1].startswith("error:")
     assert proc.stdout == ""
