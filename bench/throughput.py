@@ -153,11 +153,6 @@ def _block(tree) -> None:
     jax.block_until_ready(tree)
 
 
-def _strong(x):
-    """Strips weak types so a scan carry has identical avals before and after a step."""
-    return jnp.asarray(x, dtype=jnp.result_type(x)) if isinstance(x, jax.Array) else x
-
-
 def _median(xs: Sequence[float]) -> float:
     return float(statistics.median(xs)) if xs else float("nan")
 
@@ -232,10 +227,12 @@ def resolve_env(name: str, overrides: dict | None = None):
 
 
 def _scan_steps(step_fn, action_shape: tuple[int, ...], length: int):
+    from envs.wrappers import strong
+
     def run(state, key):
         def body(s, k):
             a = jax.random.uniform(k, action_shape, minval=-1.0, maxval=1.0)
-            return jax.tree.map(_strong, step_fn(s, a)), None
+            return jax.tree.map(strong, step_fn(s, a)), None
 
         state, _ = jax.lax.scan(body, state, jax.random.split(key, length))
         return state
@@ -256,11 +253,12 @@ RAW_MODES = {
 
 def prepare_raw(env, name: str, shape: Shape, repeats: int, mode: str, episode_length: int):
     import envs
+    from envs.wrappers import strong
 
     n, t, a = shape.num_envs, shape.raw_unroll, env.action_size
     keys = jax.random.split(jax.random.PRNGKey(0), n)
     if mode == "raw":
-        state = jax.jit(lambda k: jax.tree.map(_strong, jax.vmap(env.reset)(k)))(keys)
+        state = jax.jit(lambda k: jax.tree.map(strong, jax.vmap(env.reset)(k)))(keys)
         step_fn, action_shape = jax.vmap(env.step), (n, a)
     else:
         benv = envs.TrainingEnv(env, episode_length)

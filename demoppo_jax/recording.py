@@ -19,25 +19,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from envs.wrappers import strong, where_batch
+
 __all__ = ["record_episodes"]
 
 PolicyFn = Callable[[jax.Array, jax.Array], jax.Array]
-
-
-def _strong(x: Any) -> Any:
-    """Strips weak types so the scan carry keeps identical avals across steps."""
-    return jnp.asarray(x, dtype=jnp.result_type(x)) if isinstance(x, jax.Array) else x
-
-
-def _where(mask: jax.Array, x: jax.Array, y: jax.Array) -> jax.Array:
-    return jnp.where(mask.reshape(mask.shape + (1,) * (x.ndim - mask.ndim)), x, y)
 
 
 def _make_rollout(env: Any, policy_fn: PolicyFn, episode_length: int, action_size: int):
     """Returns jit(rollout(reset_keys [B], policy_key) -> per-step arrays [T, B, ...])."""
 
     def rollout(reset_keys: jax.Array, policy_key: jax.Array) -> dict[str, jax.Array]:
-        state = jax.tree.map(_strong, jax.vmap(env.reset)(reset_keys))
+        state = jax.tree.map(strong, jax.vmap(env.reset)(reset_keys))
         b = reset_keys.shape[0]
 
         def step(carry, t):
@@ -45,7 +38,7 @@ def _make_rollout(env: Any, policy_fn: PolicyFn, episode_length: int, action_siz
             key, k_act = jax.random.split(key)
             action = jnp.asarray(policy_fn(state.obs, k_act), jnp.float32)
             action = jnp.clip(action.reshape(b, action_size), -1.0, 1.0)
-            nstate = jax.tree.map(_strong, jax.vmap(env.step)(state, action))
+            nstate = jax.tree.map(strong, jax.vmap(env.step)(state, action))
             nstate = jax.tree.map(
                 lambda new, old: new.astype(old.dtype) if hasattr(old, "dtype") else new,
                 nstate,
@@ -65,7 +58,7 @@ def _make_rollout(env: Any, policy_fn: PolicyFn, episode_length: int, action_siz
             }
             ended = ended | terminated
             # Finished envs keep their last state (their further frames are masked out anyway).
-            state = jax.tree.map(lambda o, n: _where(ended, o, n), state, nstate)
+            state = jax.tree.map(lambda o, n: where_batch(ended, o, n), state, nstate)
             return (state, ended, key), frame
 
         carry = (state, jnp.zeros((b,), bool), policy_key)

@@ -28,13 +28,16 @@ import jax.numpy as jnp
 from brax.envs.base import Env, State
 
 
-def _strong(x):
-    """Strips weak types so reset and step states have identical avals (one compile)."""
+def strong(x):
+    """``x`` without a weak type (other leaves as they are), so that states before and after a
+    step (a scan carry, a reset and a step state) have identical avals: one compile."""
     return jnp.asarray(x, dtype=jnp.result_type(x)) if isinstance(x, jax.Array) else x
 
 
-def _where_batch(done: jax.Array, x: jax.Array, y: jax.Array) -> jax.Array:
-    return jnp.where(done.reshape(done.shape + (1,) * (x.ndim - done.ndim)), x, y)
+def where_batch(mask: jax.Array, x: jax.Array, y: jax.Array) -> jax.Array:
+    """``x`` where ``mask`` else ``y``, row by row: ``mask`` [B] (or [B, ...]) is broadcast over
+    the trailing axes of ``x`` [B, ...]."""
+    return jnp.where(mask.reshape(mask.shape + (1,) * (x.ndim - mask.ndim)), x, y)
 
 
 class TrainingEnv:
@@ -55,7 +58,7 @@ class TrainingEnv:
         return self.env
 
     def _inner_reset(self, keys: jax.Array) -> State:
-        return jax.tree.map(_strong, jax.vmap(self.env.reset)(keys))
+        return jax.tree.map(strong, jax.vmap(self.env.reset)(keys))
 
     def _pool(self, keys: jax.Array) -> dict:
         rs = self._inner_reset(keys)
@@ -98,7 +101,7 @@ class TrainingEnv:
         inner_info = {k: v for k, v in state.info.items() if k not in own}
         with jax.named_scope("physics"):
             nstate = jax.vmap(self.env.step)(state.replace(info=inner_info), action)
-        nstate = jax.tree.map(_strong, nstate)
+        nstate = jax.tree.map(strong, nstate)
         steps = state.info["steps"] + 1
         if self.obs_limit is None:
             diverged = jnp.zeros_like(steps, jnp.float32)
@@ -113,8 +116,8 @@ class TrainingEnv:
         ep_length = state.info["episode_length"] * (1.0 - prev_done) + 1.0
 
         pool = state.info["reset_pool"]
-        sel = lambda x, y: _where_batch(done > 0, x, y)  # noqa: E731
-        final_obs = _where_batch(diverged > 0, jnp.zeros_like(nstate.obs), nstate.obs)
+        sel = lambda x, y: where_batch(done > 0, x, y)  # noqa: E731
+        final_obs = where_batch(diverged > 0, jnp.zeros_like(nstate.obs), nstate.obs)
         nstate = nstate.replace(
             pipeline_state=jax.tree.map(sel, pool["pipeline_state"], nstate.pipeline_state),
             obs=sel(pool["obs"], nstate.obs),

@@ -24,7 +24,8 @@ def render_episode(env, policy, key, steps: int, path: Path, width: int, height:
     import jax
     import mediapy
     import mujoco
-    import numpy as np
+
+    from envs import rendering
 
     reset, step = jax.jit(env.reset), jax.jit(env.step)
     state = reset(key)
@@ -39,20 +40,17 @@ def render_episode(env, policy, key, steps: int, path: Path, width: int, height:
         ) from None
     if camera is None and model.ncam > 0:
         camera = 0
-    frames = []
-    for _ in range(steps):
-        ps = state.pipeline_state
-        data.qpos[:] = np.asarray(ps.qpos)
-        data.qvel[:] = np.asarray(ps.qvel)
-        if model.nmocap:
-            data.mocap_pos[:] = np.asarray(ps.mocap_pos)
-            data.mocap_quat[:] = np.asarray(ps.mocap_quat)
-        mujoco.mj_forward(model, data)
-        renderer.update_scene(data, camera=camera if camera is not None else -1)
-        frames.append(renderer.render())
-        state = step(state, policy(state.obs[None])[0])
-        if float(state.done) > 0:
-            break
+
+    def datas():
+        nonlocal state
+        for _ in range(steps):
+            yield rendering.from_mjx(model, state.pipeline_state, data)
+            state = step(state, policy(state.obs[None])[0])
+            if float(state.done) > 0:
+                break
+
+    with renderer:
+        frames = rendering.frames(renderer, datas(), camera if camera is not None else -1)
     fps = round(1.0 / float(getattr(env, "dt", 0.02)))
     import imageio_ffmpeg  # ships an ffmpeg binary: no system ffmpeg needed
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -126,19 +128,13 @@ class RunLogger:
         method, the mean over its seeds and the band between their lowest and highest."""
         if not self.rows:
             return None
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        path = path or self.run_dir / "learning_curve.png"
         methods: dict[str, dict[int, int]] = {}  # method -> seed -> its first run
         for r in range(len(self.seeds)):
             methods.setdefault(self.method_of(r), {}).setdefault(self.seeds[r], r)
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
-        panels = (("train/episode_return", "training episodes"),
-                  ("eval/episode_reward", "deterministic evaluation"))  # fmt: skip
-        for ax, (key, name) in zip(axes, panels):
+        panels = []
+        for key, name in (("train/episode_return", "training episodes"),
+                          ("eval/episode_reward", "deterministic evaluation")):  # fmt: skip
+            lines = []
             for i, (label, by_seed) in enumerate(methods.items()):
                 runs, curves = list(by_seed.values()), {}
                 for r in runs:
@@ -150,18 +146,61 @@ class RunLogger:
                     continue
                 x = np.array(sorted(curves))
                 ys = [np.asarray(curves[k]) for k in x]
-                mean = np.array([y.mean() for y in ys])
-                ax.plot(x, mean, color=f"C{i}", lw=1.4, label=f"{label} ({len(runs)} seeds)")
+                band = None
                 if len(runs) > 1:
-                    lo, hi = np.array([y.min() for y in ys]), np.array([y.max() for y in ys])
-                    ax.fill_between(x, lo, hi, color=f"C{i}", alpha=0.2, lw=0)
+                    band = (np.array([y.min() for y in ys]), np.array([y.max() for y in ys]))
+                mean = np.array([y.mean() for y in ys])
+                lines.append(Curve(x, mean, f"{label} ({len(runs)} seeds)", band, f"C{i}"))
+            panels.append((name, lines))
+        return plot_curves(
+            path or self.run_dir / "learning_curve.png",
+            panels,
+            title=title or self.run_dir.name,
+            ylabel="episode return (mean over seeds; band: min-max)",
+            figsize=(11, 4.2),
+        )
+
+
+class Curve(NamedTuple):
+    """One line of ``plot_curves``: ``y`` against ``x``; ``band`` = (lo, hi) is shaded."""
+
+    x: Sequence[float]
+    y: Sequence[float]
+    label: str | None = None
+    band: tuple[Sequence[float], Sequence[float]] | None = None
+    color: str = "C0"
+
+
+def plot_curves(
+    path: Path,
+    panels: Sequence[tuple[str, Sequence[Curve]]],
+    title: str,
+    ylabel: str,
+    figsize: tuple[float, float] = (6, 4),
+) -> Path:
+    """Writes a learning-curve figure (x: env steps), one panel per ``(panel title, curves)``
+    side by side; the first panel carries ``ylabel`` and the legend of its labelled curves."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(panels), figsize=figsize, sharex=True, squeeze=False)
+    axes = axes[0]
+    for ax, (name, curves) in zip(axes, panels):
+        for c in curves:
+            ax.plot(c.x, c.y, color=c.color, lw=1.4, label=c.label)
+            if c.band is not None:
+                ax.fill_between(c.x, *c.band, color=c.color, alpha=0.2, lw=0)
+        if name:
             ax.set_title(name, fontsize=10)
-            ax.set_xlabel("env steps")
-            ax.grid(alpha=0.3)
-        axes[0].set_ylabel("episode return (mean over seeds; band: min-max)")
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(ylabel)
+    if any(c.label for c in panels[0][1]):
         axes[0].legend(fontsize=7)
-        fig.suptitle(title or self.run_dir.name)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        return path
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

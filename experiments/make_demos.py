@@ -115,7 +115,12 @@ def _train_sac_expert(cfg: DictConfig, env, expert_dir: Path) -> None:
         "curve": curve,
     }
     (expert_dir / "expert.json").write_text(json.dumps(meta, indent=2))
-    _plot_curve(curve, expert_dir / "learning_curve.png", "SAC expert")
+    if curve:
+        from experiments.logger import Curve, plot_curves
+
+        x, y = zip(*curve)
+        path = expert_dir / "learning_curve.png"
+        plot_curves(path, [("", [Curve(x, y)])], "SAC expert", "eval episode return")
 
 
 def _sac_policy(expert_dir: Path, env):
@@ -130,26 +135,6 @@ def _sac_policy(expert_dir: Path, env):
     nets = sac_networks.make_sac_networks(env.observation_size, env.action_size, **kw)
     policy = sac_networks.make_inference_fn(nets)(params, deterministic=True)
     return (lambda obs, key: policy(obs, key)[0]), int(meta["train_steps"])
-
-
-def _plot_curve(curve, path: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    if not curve:
-        return
-    x, y = zip(*curve)
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot(x, y)
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("eval episode return")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def make_demos(cfg: DictConfig) -> Path:

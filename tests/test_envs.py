@@ -95,3 +95,77 @@ def test_wrapper_state_keys_are_the_checkpoint_format():
     assert set(s.info) - set(envs.make("probe_reach").reset(jax.random.PRNGKey(0)).info) == own
     s1, diverged = w.step_diverged(s, jnp.zeros((1, 2)))
     assert jax.tree.structure(s1) == jax.tree.structure(s) and float(diverged[0]) == 0.0
+
+
+def test_strong_and_where_batch():
+    """strong drops weak types only; where_batch picks whole rows by a [B] mask."""
+    from envs.wrappers import strong, where_batch
+
+    weak = jnp.asarray(2.0)  # from a Python scalar: weakly typed
+    assert weak.weak_type
+    s = strong(weak)
+    assert not s.weak_type and s.dtype == jnp.float32 and float(s) == 2.0
+    assert strong(3) == 3 and strong(None) is None  # non-arrays as they are
+    x = jnp.arange(6.0).reshape(3, 2)
+    y = -jnp.ones((3, 2))
+    got = where_batch(jnp.array([True, False, True]), x, y)
+    np.testing.assert_array_equal(np.asarray(got), [[0.0, 1.0], [-1.0, -1.0], [4.0, 5.0]])
+    got = where_batch(jnp.array([False, True]), jnp.ones((2, 2, 2)), jnp.zeros((2, 2, 2)))
+    np.testing.assert_array_equal(np.asarray(got).sum(axis=(1, 2)), [0.0, 4.0])
+
+
+_RENDER_XML = """
+<mujoco>
+  <worldbody>
+    <camera name="top" pos="0 0 3"/>
+    <body name="cart" pos="0 0 0.5">
+      <joint name="x" type="slide" axis="1 0 0"/>
+      <joint name="y" type="slide" axis="0 1 0"/>
+      <geom type="sphere" size="0.1"/>
+    </body>
+    <body name="ball" mocap="true" pos="0 0 0"><geom type="sphere" size="0.05"/></body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_rendering_states():
+    """posed/from_mjx: joint and mocap positions land in MjData, forward kinematics run."""
+    import mujoco
+    from mujoco import mjx
+
+    from envs import rendering
+
+    m = mujoco.MjModel.from_xml_string(_RENDER_XML)
+    d = rendering.posed(m, [0.3], {"ball": (1.0, 2.0, 3.0)})  # only the first joint set
+    np.testing.assert_allclose(d.xpos[m.body("cart").id], [0.3, 0.0, 0.5])
+    np.testing.assert_allclose(d.xpos[m.body("ball").id], [1.0, 2.0, 3.0])
+    ref = rendering.posed(m)  # reference pose: qpos0 = 0
+    np.testing.assert_allclose(ref.xpos[m.body("cart").id], [0.0, 0.0, 0.5])
+
+    s = mjx.make_data(m).replace(
+        qpos=jnp.array([0.1, -0.2]),
+        qvel=jnp.array([1.0, 2.0]),
+        mocap_pos=jnp.array([[0.0, 0.5, 0.0]]),
+    )
+    d = rendering.from_mjx(m, s)
+    np.testing.assert_allclose(d.xpos[m.body("cart").id], [0.1, -0.2, 0.5], atol=1e-6)
+    np.testing.assert_allclose(d.qvel, [1.0, 2.0])
+    np.testing.assert_allclose(d.xpos[m.body("ball").id], [0.0, 0.5, 0.0])
+    assert rendering.from_mjx(m, s, d) is d  # an MjData given is filled in place
+
+
+def test_rendering_frames():
+    """One frame per MjData, of the renderer's size; needs MUJOCO_GL=egl/osmesa headless."""
+    import mujoco
+
+    from envs import rendering
+
+    m = mujoco.MjModel.from_xml_string(_RENDER_XML)
+    datas = [rendering.posed(m), rendering.posed(m, [0.5, 0.5])]
+    try:
+        frames = rendering.render(m, datas, 24, 32, "top")
+    except Exception as e:  # no OpenGL context (MUJOCO_GL=egl or osmesa)
+        pytest.skip(f"no MuJoCo renderer: {e}")
+    assert [f.shape for f in frames] == [(24, 32, 3)] * 2 and frames[0].dtype == np.uint8
+    assert not np.array_equal(frames[0], frames[1])  # the cart moved

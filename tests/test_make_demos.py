@@ -40,6 +40,8 @@ def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
     assert ds.num_frames == 3 * 8 and ds.meta["num_episodes"] == 3
     assert ds.meta["expert"]["algo"] == algo and ds.meta["expert"]["train_steps"] > 0
     assert np.isfinite(ds.meta["return_mean"])
+    if algo == "sac":
+        assert (tmp_path / "expert" / "learning_curve.png").is_file()
     # Regenerate from the saved expert: same policy, same seed -> identical frames.
     out2 = tmp_path / "again.npz"
     make_demos.main(
@@ -104,3 +106,19 @@ def test_scripted_expert_errors_name_the_envs_that_have_one(tmp_path, capsys):
             make_demos.main(extra + ["expert.algo=scripted", f"out={tmp_path / 'x.npz'}"])
         assert match in capsys.readouterr().err
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_plot_curves_figure_size_and_legend(tmp_path, monkeypatch):
+    """One panel at 6 x 4 in and 110 dpi is 660 x 440 px; unlabelled curves get no legend."""
+    from matplotlib.axes import Axes
+    from PIL import Image
+
+    from experiments.logger import Curve, plot_curves
+
+    legends = []
+    monkeypatch.setattr(Axes, "legend", lambda self, *a, **k: legends.append(k))
+    path = plot_curves(tmp_path / "a.png", [("", [Curve([0, 1], [2, 3])])], "SAC", "return")
+    assert Image.open(path).size == (660, 440) and legends == []
+    two = [("a", [Curve([0, 1], [2, 3], "x", ([1, 2], [3, 4]))]), ("b", [])]
+    path = plot_curves(tmp_path / "b.png", two, "t", "y", figsize=(11, 4.2))
+    assert Image.open(path).size == (1210, 462) and legends == [{"fontsize": 7}]

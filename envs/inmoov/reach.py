@@ -35,6 +35,7 @@ import numpy as np
 from brax.envs.base import Env, State
 from mujoco import mjx
 
+from envs import rendering
 from envs.inmoov import constants as C
 
 _F32 = jnp.float32
@@ -216,15 +217,8 @@ def render(
 
     Needs an OpenGL backend: set ``MUJOCO_GL=egl`` (or ``osmesa``) on a headless machine.
     """
-    data = mujoco.MjData(mj_model)
-    if qpos is not None:
-        data.qpos[:] = qpos
-    if target is not None:
-        data.mocap_pos[mj_model.body_mocapid[mj_model.body(C.TOMATO_BODY).id]] = target
-    mujoco.mj_forward(mj_model, data)
-    with mujoco.Renderer(mj_model, height, width) as renderer:
-        renderer.update_scene(data, camera=camera)
-        return renderer.render()
+    data = rendering.posed(mj_model, qpos, None if target is None else {C.TOMATO_BODY: target})
+    return rendering.render(mj_model, [data], height, width, camera)[0]
 
 
 def picture_pose(mj_model: mujoco.MjModel) -> np.ndarray:

@@ -13,6 +13,7 @@ import sys
 import mujoco
 import numpy as np
 
+from envs import rendering
 from envs.jaka import constants as C
 
 # tool tip 0.1 m above a button at (0.1, 0.45), pointing down (IK on this model)
@@ -29,13 +30,8 @@ def render_scene(
 ) -> np.ndarray:
     m = mujoco.MjModel.from_xml_path(str(C.SCENE_XML))
     m.body_pos[m.body(C.BUTTON_BODY).id] = button
-    d = mujoco.MjData(m)
-    d.qpos[:6] = qpos
-    d.mocap_pos[m.body_mocapid[m.body(C.OBSTACLE_BODY).id]] = obstacle
-    mujoco.mj_forward(m, d)
-    with mujoco.Renderer(m, height, width) as renderer:
-        renderer.update_scene(d, camera=camera)
-        return renderer.render()
+    d = rendering.posed(m, qpos, {C.OBSTACLE_BODY: obstacle})
+    return rendering.render(m, [d], height, width, camera)[0]
 
 
 def main(path: str = "docs/images/jaka.png") -> None:

@@ -49,6 +49,7 @@ import numpy as np
 from brax.envs.base import Env, State
 from mujoco import mjx
 
+from envs import rendering
 from envs.jaka import constants as C
 
 _F32 = jnp.float32
@@ -348,18 +349,13 @@ class JakaPressButton(Env):
             trajectory = [trajectory]
         model = copy.deepcopy(self.mj_model)
         data = mujoco.MjData(model)
-        frames = []
-        with mujoco.Renderer(model, height, width) as renderer:
+
+        def datas():
             for d in trajectory:
                 model.body_pos[self._button_body] = np.asarray(d.xpos[self._button_body])
-                data.qpos[:] = np.asarray(d.qpos)
-                data.qvel[:] = np.asarray(d.qvel)
-                data.mocap_pos[:] = np.asarray(d.mocap_pos)
-                data.mocap_quat[:] = np.asarray(d.mocap_quat)
-                mujoco.mj_forward(model, data)
-                renderer.update_scene(data, camera=camera)
-                frames.append(renderer.render())
-        return frames
+                yield rendering.from_mjx(model, d, data)
+
+        return rendering.render(model, datas(), height, width, camera)
 
 
 def default_config() -> dict[str, Any]:
