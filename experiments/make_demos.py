@@ -9,7 +9,8 @@
 The dataset goes to ``demos/<env>/expert.npz`` (``out=`` to change); the expert is kept in
 ``demos/<env>/expert_<algo>/`` so the demos can be regenerated (a PPO expert's policy alone is
 also exported to ``expert_ppo/policy/``, a few hundred KB: ``expert.checkpoint=`` takes either).
-The learning curve is saved as ``learning_curve.png`` there.
+The learning curve is saved as ``learning_curve.png`` there. An existing dataset or expert
+directory is never replaced unless ``overwrite=true``.
 """
 
 from __future__ import annotations
@@ -187,6 +188,17 @@ def make_demos(cfg: DictConfig) -> Path:
         raise UserError(f"out must end in .npz, got {out}")
     algo = cfg.expert.algo
     expert_dir = Path(cfg.expert.checkpoint or cfg.expert.dir or out.parent / f"expert_{algo}")
+    if out.exists() and not cfg.overwrite:
+        raise UserError(
+            f"out={out} exists; pass out=<another file>, or overwrite=true to replace it"
+        )
+    trains = algo != "scripted" and cfg.expert.checkpoint is None
+    if trains and expert_dir.is_dir() and any(expert_dir.iterdir()) and not cfg.overwrite:
+        raise UserError(
+            f"{expert_dir} already holds an expert: record from it with "
+            f"expert.checkpoint={expert_dir}, train another with expert.dir=<new dir>, or pass "
+            "overwrite=true to replace it"
+        )
     t0 = time.perf_counter()
     if algo == "scripted":
         try:

@@ -122,3 +122,21 @@ def test_plot_curves_figure_size_and_legend(tmp_path, monkeypatch):
     two = [("a", [Curve([0, 1], [2, 3], "x", ([1, 2], [3, 4]))]), ("b", [])]
     path = plot_curves(tmp_path / "b.png", two, "t", "y", figsize=(11, 4.2))
     assert Image.open(path).size == (1210, 462) and legends == [{"fontsize": 7}]
+
+
+def test_existing_dataset_and_expert_are_never_replaced_unasked(tmp_path, capsys):
+    """A dataset or an expert already there is refused before any training, and left as it was."""
+    out, expert = tmp_path / "probe.npz", tmp_path / "expert"
+    out.write_bytes(b"kept")
+    expert.mkdir()
+    (expert / "summary.json").write_text("{}")
+    base = ["env=probe_reach", "expert.total_steps=256"]
+    for args, match in (
+        ([f"out={out}"], "exists; pass out=<another file>, or overwrite=true"),
+        ([f"out={tmp_path / 'new.npz'}", f"expert.dir={expert}"], "already holds an expert"),
+    ):
+        with pytest.raises(SystemExit) as e:
+            make_demos.main(base + args)
+        assert e.value.code == 2 and match in capsys.readouterr().err
+    assert out.read_bytes() == b"kept" and (expert / "summary.json").read_text() == "{}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["expert", "probe.npz"]

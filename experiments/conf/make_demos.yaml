@@ -7,6 +7,7 @@ episodes: 100          # expert episodes recorded (paper: 100)
 out: null              # dataset file; null -> demos/<env>/expert.npz
 seed: 0                # seed of expert training and of the recorded episodes
 max_parallel: 100      # envs rolled out at once while recording
+overwrite: false       # replace an existing dataset (out) or train over an existing expert dir
 expert:
   algo: ppo            # ppo: our trainer, `massive` preset | sac: Brax's SAC on our MJX env |
                        # scripted: the env's hand-written expert (jaka), no training
