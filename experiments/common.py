@@ -50,14 +50,18 @@ def _key_of(override: str) -> str:
 
 
 def _valid_keys(config_name: str, argv: list[str], key: str) -> tuple[str, list[str] | None]:
-    """(parent path, the keys it holds in the config composed from ``argv``; None: free-form)."""
+    """(the nearest ancestor of ``key`` in the config composed from ``argv``, the keys it holds;
+    None: a free-form dict, empty by default, that takes any key)."""
     from hydra import compose
     from omegaconf import DictConfig, OmegaConf
 
-    parent = key.rsplit(".", 1)[0] if "." in key else ""
     base = compose(config_name, overrides=argv)
+    parts = key.split(".")[:-1]
+    while parts and not isinstance(OmegaConf.select(base, ".".join(parts)), DictConfig):
+        parts.pop()
+    parent = ".".join(parts)
     node = OmegaConf.select(base, parent) if parent else base
-    if not isinstance(node, DictConfig) or len(node) == 0:
+    if len(node) == 0:
         return parent, None
     return parent, [k for k in node.keys() if k != "hydra"]
 
@@ -82,13 +86,16 @@ def _unknown_key(config_name: str, argv: list[str], e: Exception) -> str | None:
 def _check_added_keys(config_name: str, argv: list[str]) -> None:
     """``+key=v`` may add a key only inside a free-form (empty by default) dict such as
     ``env.overrides``: elsewhere the key would be added and never read."""
+    plain = [o for o in argv if not o.startswith("+")]  # the defaults decide what is free-form
     for o in argv:
         key = _key_of(o)
         if not o.startswith("+") or key.startswith("hydra"):
             continue
-        rest = [x for x in argv if x is not o]
-        parent, valid = _valid_keys(config_name, rest, key)
-        if valid is not None and key.rsplit(".", 1)[-1] not in valid:
+        parent, valid = _valid_keys(config_name, plain, key)
+        if valid is None:
+            continue
+        child = key[len(parent) + 1 :].split(".")[0] if parent else key.split(".")[0]
+        if child not in valid:
             raise UserError(_unknown_msg(key, parent, valid))
 
 

@@ -332,3 +332,18 @@ def test_init_from_missing_path_fails_before_writing(tmp_path):
     with pytest.raises(UserError, match="init_from=/nonexistent/run"):
         _train(BASE + ["total_steps=64", f"logging.run_dir={d}", "init_from=/nonexistent/run"])
     assert not d.exists()
+
+
+def test_added_keys_only_inside_free_form_dicts():
+    """``+key=v`` adds keys to free-form dicts (env.overrides, several at once); elsewhere a key
+    the config lacks is refused, not added unread."""
+    from experiments.common import _check_added_keys
+
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        _check_added_keys("config", ["env=hopper", "+env.overrides.solver_iterations=1",
+                                     "+env.overrides.ls_iterations=4", "seeds=2"])  # fmt: skip
+        bad_added = {"+bogus.x=1": "unknown key bogus.x; valid keys: env, ppo",
+                     "+logging.bogus=1": "unknown key logging.bogus; valid logging"}  # fmt: skip
+        for bad, match in bad_added.items():
+            with pytest.raises(UserError, match=match):
+                _check_added_keys("config", ["+env.overrides.x=1", bad])
