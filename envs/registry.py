@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Collection, Iterable, Mapping
 from typing import Any
 
 from brax.envs.base import Env
@@ -65,16 +65,34 @@ def default_config(name: str) -> ConfigDict:
     return copy.deepcopy(spec(name).default_config())
 
 
+def _refuse_unknown(name: str, keys: Iterable[str], valid: Collection[str], hint: str = "") -> None:
+    unknown = sorted(set(keys) - set(valid))
+    if unknown:
+        raise ValueError(
+            f"unknown config key(s) {unknown} for environment {name!r}; "
+            f"valid keys: {sorted(valid)}{hint}"
+        )
+
+
 def resolve_config(name: str, **overrides: Any) -> ConfigDict:
     """Default config of ``name`` with ``overrides`` applied; unknown keys are an error."""
     cfg = default_config(name)
-    unknown = sorted(set(overrides) - set(cfg))
-    if unknown:
-        raise ValueError(
-            f"unknown config key(s) {unknown} for environment {name!r}; valid keys: {sorted(cfg)}"
-        )
+    _refuse_unknown(name, overrides, cfg)
     cfg.update(overrides)
     return cfg
+
+
+def constructor_config(
+    name: str, defaults: Callable[[], ConfigDict], overrides: Mapping[str, Any]
+) -> ConfigDict:
+    """What the constructor of env ``name`` reads: ``defaults()`` (its ``default_config``,
+    the one place its defaults live) less ``episode_length`` (the wrappers' key, which ``make``
+    pops), updated by ``overrides``; an unknown key is the same error as ``resolve_config``'s."""
+    cfg = defaults()
+    del cfg["episode_length"]
+    hint = " (episode_length goes to envs.make, for the wrappers)"
+    _refuse_unknown(name, overrides, cfg, hint if "episode_length" in overrides else "")
+    return {**cfg, **overrides}
 
 
 def make(name: str, **overrides: Any) -> Env:

@@ -3,12 +3,18 @@ has the declared sizes, keeps metrics keys stable, and truncates at its time lim
 
 from __future__ import annotations
 
+import types
+
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 
 import envs
+from envs.inmoov import InMoovReach
+from envs.jaka import JakaPressButton
+from envs.swimmer import Swimmer
 
 NUM_ENVS, LENGTH, STEPS = 2, 3, 5
 
@@ -65,6 +71,35 @@ def test_solver_budget_overrides():
     for bad in (0, 2.5, True):
         with pytest.raises(ValueError, match="ls_iterations must be an integer >= 1 or null"):
             envs.make("hopper", ls_iterations=bad)
+
+
+def _settings(env) -> dict:
+    """Every attribute of ``env`` as a list of arrays (MuJoCo C models through their MJX
+    copies), less the two that ``envs.make`` adds."""
+    return {
+        k: [np.asarray(x) for x in jax.tree.leaves(v)]
+        for k, v in vars(env).items()
+        if k not in ("episode_length", "env_name")
+        and not isinstance(v, mujoco.MjModel | types.ModuleType)
+    }
+
+
+@pytest.mark.parametrize(
+    "name, cls", [("jaka", JakaPressButton), ("inmoov", InMoovReach), ("swimmer", Swimmer)]
+)
+def test_robot_env_is_its_default_config(name, cls):
+    """``envs.make(name)`` builds the same env as the constructor given ``default_config()``'s
+    values, every attribute (reward weights, ranges, the MJX model) equal; the constructor has
+    no defaults of its own (``test_registry_and_config`` of each robot's tests)."""
+    cfg = envs.default_config(name)
+    del cfg["episode_length"]  # the wrappers' (envs.make pops it)
+    made, explicit = _settings(envs.make(name)), _settings(cls(**cfg))
+    assert made.keys() == explicit.keys()
+    for key in made:
+        assert len(made[key]) == len(explicit[key]), key
+        for a, b in zip(made[key], explicit[key]):
+            np.testing.assert_array_equal(a, b, err_msg=key)
+            assert a.dtype == b.dtype, key
 
 
 def test_default_config_is_fresh():

@@ -67,8 +67,12 @@ def test_registry_and_config(env):
     fresh = envs.inmoov.default_config()
     fresh["target_range"][0] = 9.0
     assert envs.inmoov.default_config()["target_range"][0] == 0.05  # fresh dict every call
-    params = set(inspect.signature(InMoovReach.__init__).parameters) - {"self", "xml_path"}
-    assert set(cfg) - {"episode_length"} == params
+    # default_config() is the one place a default lives: no constructor keyword has its own
+    params = inspect.signature(InMoovReach.__init__).parameters
+    assert list(params) == ["self", "xml_path", "overrides"], list(params)
+    assert params["overrides"].kind is inspect.Parameter.VAR_KEYWORD
+    with pytest.raises(ValueError, match=r"unknown config key\(s\) \['n_frame'\] .*'n_frames'"):
+        InMoovReach(n_frame=2)
     assert env.episode_length == 1000
     assert (env.observation_size, env.action_size, env.backend) == (109, 53, "mjx")
     assert env.dt == pytest.approx(0.02)

@@ -134,17 +134,20 @@ def test_registry_and_config(env):
     cfg["button_x_range"].append(9)
     assert jaka.default_config()["contact_weight"] == 10.0  # a fresh dict every call
     assert jaka.default_config()["button_x_range"] == [-0.2, 0.2]
-    jaka.factory(**jaka.default_config())  # every key is a constructor argument
-    # ... and its value is that argument's default (the two must never drift apart)
+    # default_config() is the one place a default lives: the constructor takes overrides of
+    # its keys and has no keyword defaults of its own (xml_path aside) that could drift from it
     params = inspect.signature(jaka.JakaPressButton.__init__).parameters
-    assert set(cfg) == set(params) - {"self", "xml_path"}
-    norm = lambda v: list(v) if isinstance(v, tuple | list) else v  # noqa: E731
+    assert list(params) == ["self", "xml_path", "overrides"], list(params)
+    assert params["overrides"].kind is inspect.Parameter.VAR_KEYWORD
     fresh = jaka.default_config()
-    keys = set(fresh) - {"episode_length"}  # (the constructor's None = "the wrapper's job")
-    drift = {k: (fresh[k], params[k].default) for k in keys
-             if norm(fresh[k]) != norm(params[k].default)}  # fmt: skip
-    assert not drift, drift
-    with pytest.raises(ValueError):
+    del fresh["episode_length"]
+    jaka.factory(**fresh)  # every other key is an override
+    valid = r"valid keys: \[.*'contact_weight'"
+    with pytest.raises(ValueError, match=r"unknown config key\(s\) \['no_such_key'\] .*" + valid):
+        jaka.JakaPressButton(no_such_key=1)
+    with pytest.raises(ValueError, match="episode_length goes to envs.make"):
+        jaka.JakaPressButton(episode_length=100)  # the wrappers' key: envs.make pops it
+    with pytest.raises(ValueError, match="unknown config key"):
         registry.make("jaka", no_such_key=1)
 
 

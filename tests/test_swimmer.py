@@ -156,9 +156,13 @@ def test_registry_and_config():
     assert "swimmer" in envs.registry.names()
     cfg = envs.registry.default_config("swimmer")
     assert cfg["episode_length"] == 1000
+    # default_config() is the one place a default lives: no constructor keyword has its own
     params = inspect.signature(Swimmer.__init__).parameters
-    assert set(cfg) - {"episode_length"} == set(params) - {"self"}
-    assert all(cfg[k] == p.default for k, p in params.items() if k != "self")
+    assert list(params) == ["self", "overrides"], list(params)
+    assert params["overrides"].kind is inspect.Parameter.VAR_KEYWORD
+    error = r"unknown config key\(s\) \['ctrl_cost'\] for environment 'swimmer'; valid keys: \["
+    with pytest.raises(ValueError, match=error + ".*'ctrl_cost_weight'"):
+        Swimmer(ctrl_cost=1.0)
     cfg["ctrl_cost_weight"] = 123.0  # fresh dict each call
     assert envs.swimmer.default_config()["ctrl_cost_weight"] == 1e-4
 

@@ -35,14 +35,15 @@ import numpy as np
 from brax.envs.base import Env, State
 from mujoco import mjx
 
-from envs import rendering
+from envs import registry, rendering
 from envs.inmoov import constants as C
 
 _F32 = jnp.float32
 
 
 def default_config() -> dict[str, Any]:
-    """A fresh default config of the ``inmoov`` env (every tunable, one comment each)."""
+    """A fresh default config of the ``inmoov`` env (every tunable, one comment each): the one
+    place each default lives (``InMoovReach`` starts from these values)."""
     return {
         "episode_length": 1000,  # steps per episode before truncation (original: 1000)
         "n_frames": 4,  # physics steps per env step: control dt = n_frames * timestep = 0.02 s
@@ -60,35 +61,28 @@ def default_config() -> dict[str, Any]:
 class InMoovReach(Env):
     """Single, unbatched InMoov reach env on MJX (jit/vmap-able ``reset`` and ``step``)."""
 
-    def __init__(
-        self,
-        n_frames: int = 4,
-        timestep: float = 0.005,
-        distance_weight: float = 1.0,
-        bonus_weight: float = 0.1,
-        bonus_radius: float = 0.1,
-        contact_weight: float = 1.0,
-        tomato_contact: bool = True,
-        target_range: float | Sequence[float] = (0.05, 0.05, 0.05),
-        reset_noise_scale: float = 0.0,
-        xml_path: str = C.SCENE_XML,
-    ):
+    def __init__(self, *, xml_path: str = C.SCENE_XML, **overrides: Any):
+        """``overrides``: keys of ``default_config()`` (where each default and its meaning are),
+        ``episode_length`` excepted (``envs.make`` hands it to the wrappers)."""
+        cfg = registry.constructor_config("inmoov", default_config, overrides)
+        n_frames = cfg["n_frames"]
         if n_frames < 1:
             raise ValueError(f"n_frames must be >= 1, got {n_frames}")
         mj_model = mujoco.MjModel.from_xml_path(os.fspath(xml_path))
-        mj_model.opt.timestep = float(timestep)
-        if not tomato_contact:
+        mj_model.opt.timestep = float(cfg["timestep"])
+        if not cfg["tomato_contact"]:
             mj_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         self._mj_model = mj_model
         self._mjx_model = mjx.put_model(mj_model)
         self._n_frames = int(n_frames)
-        self._distance_weight = float(distance_weight)
-        self._bonus_weight = float(bonus_weight)
-        self._bonus_radius = float(bonus_radius)
-        self._contact_weight = float(contact_weight)
-        self._tomato_contact = bool(tomato_contact)
-        self._target_range = np.broadcast_to(np.asarray(target_range, np.float32), (3,)).copy()
-        self._reset_noise_scale = float(reset_noise_scale)
+        self._distance_weight = float(cfg["distance_weight"])
+        self._bonus_weight = float(cfg["bonus_weight"])
+        self._bonus_radius = float(cfg["bonus_radius"])
+        self._contact_weight = float(cfg["contact_weight"])
+        self._tomato_contact = bool(cfg["tomato_contact"])
+        target_range = np.asarray(cfg["target_range"], np.float32)
+        self._target_range = np.broadcast_to(target_range, (3,)).copy()
+        self._reset_noise_scale = float(cfg["reset_noise_scale"])
 
         self.tip_site_id = mj_model.site(C.TIP_SITE).id
         self._tomato_mocap_id = int(mj_model.body_mocapid[mj_model.body(C.TOMATO_BODY).id])

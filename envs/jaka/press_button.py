@@ -49,7 +49,7 @@ import numpy as np
 from brax.envs.base import Env, State
 from mujoco import mjx
 
-from envs import rendering
+from envs import registry, rendering
 from envs.jaka import constants as C
 
 _F32 = jnp.float32
@@ -66,6 +66,18 @@ def _contact(data: mjx.Data):
 
 
 CONTROLS = ("joint", "cartesian")  # action spaces (see the module docstring)
+# the config keys that are ``reward_terms``' keyword arguments
+REWARD_KEYS = (
+    "dist_weight",
+    "dist_threshold",
+    "dist_inv_scale",
+    "dist_min",
+    "obstacle_weight",
+    "obstacle_scale",
+    "obstacle_dist_min",
+    "contact_weight",
+    "press_bonus",
+)
 
 
 def reward_terms(
@@ -102,70 +114,34 @@ def reward_terms(
 class JakaPressButton(Env):
     """Press the button with the JAKA Zu 7, never touching the moving obstacle (MJX backend)."""
 
-    def __init__(
-        self,
-        n_substeps: int = 4,
-        action_scale: float = 0.0628,
-        init_qpos: Sequence[float] = C.HOME_QPOS,
-        init_noise: float = 0.05,
-        button_x_range: Sequence[float] = (-0.2, 0.2),
-        button_y_range: Sequence[float] = (0.4, 0.5),
-        obstacle_offset_x_range: Sequence[float] = (0.3, 0.4),
-        obstacle_offset_y_range: Sequence[float] = (-0.1, 0.0),
-        obstacle_speed: float = 0.002,
-        obstacle_x_limits: Sequence[float] = (-1.0, 1.0),
-        press_depth: float = 0.005,
-        dist_weight: float = 1.0,
-        dist_threshold: float = 0.4,
-        dist_inv_scale: float = 5.0,
-        dist_min: float = 0.02,
-        obstacle_weight: float = 1.0,
-        obstacle_scale: float = 0.2,
-        obstacle_dist_min: float = 0.05,
-        contact_weight: float = 10.0,
-        press_bonus: float = 10.0,
-        floor_collision: bool = True,
-        control: str = "cartesian",
-        cartesian_step: float = 0.01,
-        ik_damping: float = 0.05,
-        orientation_gain: float = 0.3,
-        episode_length: int | None = None,
-        xml_path: str | None = None,
-    ):
+    def __init__(self, *, xml_path: str | None = None, **overrides: Any):
+        """``overrides``: keys of ``default_config()`` (where each default and its meaning are),
+        ``episode_length`` excepted (``envs.make`` hands it to the wrappers)."""
+        cfg = registry.constructor_config("jaka", default_config, overrides)
         self.mj_model = mujoco.MjModel.from_xml_path(str(xml_path or C.SCENE_XML))
         m = self.mj_model
-        if floor_collision:  # arm-floor pairs (arm geoms have contype 2)
+        if cfg["floor_collision"]:  # arm-floor pairs (arm geoms have contype 2)
             m.geom_conaffinity[m.geom("floor").id] = 2
         self.sys = mjx.put_model(m)
-        self._n_substeps = int(n_substeps)
-        self._action_scale = float(action_scale)
+        self._n_substeps = int(cfg["n_substeps"])
+        self._action_scale = float(cfg["action_scale"])
+        control = cfg["control"]
         if control not in CONTROLS:
             raise ValueError(f"control must be one of {', '.join(CONTROLS)}, got {control!r}")
         self._control = control
-        self._cart_step = float(cartesian_step)
-        self._ik_damping = float(ik_damping)
-        self._orient_gain = float(orientation_gain)
-        self._init_qpos = np.asarray(init_qpos, np.float32)
-        self._init_noise = float(init_noise)
-        self._button_x = tuple(map(float, button_x_range))
-        self._button_y = tuple(map(float, button_y_range))
-        self._obst_dx = tuple(map(float, obstacle_offset_x_range))
-        self._obst_dy = tuple(map(float, obstacle_offset_y_range))
-        self._obst_speed = float(obstacle_speed)
-        self._obst_xlim = tuple(map(float, obstacle_x_limits))
-        self._press_depth = float(press_depth)
-        self._reward_kw = dict(
-            dist_weight=dist_weight,
-            dist_threshold=dist_threshold,
-            dist_inv_scale=dist_inv_scale,
-            dist_min=dist_min,
-            obstacle_weight=obstacle_weight,
-            obstacle_scale=obstacle_scale,
-            obstacle_dist_min=obstacle_dist_min,
-            contact_weight=contact_weight,
-            press_bonus=press_bonus,
-        )
-        self.episode_length = episode_length
+        self._cart_step = float(cfg["cartesian_step"])
+        self._ik_damping = float(cfg["ik_damping"])
+        self._orient_gain = float(cfg["orientation_gain"])
+        self._init_qpos = np.asarray(cfg["init_qpos"], np.float32)
+        self._init_noise = float(cfg["init_noise"])
+        self._button_x = tuple(map(float, cfg["button_x_range"]))
+        self._button_y = tuple(map(float, cfg["button_y_range"]))
+        self._obst_dx = tuple(map(float, cfg["obstacle_offset_x_range"]))
+        self._obst_dy = tuple(map(float, cfg["obstacle_offset_y_range"]))
+        self._obst_speed = float(cfg["obstacle_speed"])
+        self._obst_xlim = tuple(map(float, cfg["obstacle_x_limits"]))
+        self._press_depth = float(cfg["press_depth"])
+        self._reward_kw = {k: cfg[k] for k in REWARD_KEYS}
         if self._init_qpos.shape != (6,):
             raise ValueError(f"init_qpos must have 6 entries, got {self._init_qpos.shape}")
 
@@ -359,7 +335,8 @@ class JakaPressButton(Env):
 
 
 def default_config() -> dict[str, Any]:
-    """A fresh config of ``jaka`` (every key is an argument of ``JakaPressButton``)."""
+    """A fresh config of ``jaka``: the one place each default lives (every key but
+    ``episode_length`` is a keyword of ``JakaPressButton``, which starts from these values)."""
     return {
         "episode_length": 2000,  # env steps per episode (original: 2000; the wrapper applies it)
         "n_substeps": 4,  # 0.005 s physics steps per env step -> 0.02 s control period

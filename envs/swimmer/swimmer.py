@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import pathlib
 import warnings
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -35,6 +36,8 @@ import mujoco
 from brax import base
 from brax.envs.base import PipelineEnv, State
 from brax.io import mjcf
+
+from envs import registry
 
 XML_PATH = pathlib.Path(__file__).resolve().parent / "xmls" / "swimmer.xml"
 
@@ -50,6 +53,19 @@ METRIC_KEYS = (
 )
 
 
+def default_config() -> dict[str, Any]:
+    """A fresh dict: ``episode_length`` plus every ``Swimmer`` override, the one place each
+    default lives (``Swimmer`` starts from these values)."""
+    return {
+        "episode_length": 1000,  # steps before truncation (Gym's Swimmer time limit)
+        "forward_reward_weight": 1.0,  # weight of the torso's x velocity (Gym/Brax: 1.0)
+        "ctrl_cost_weight": 1e-4,  # weight of the sum(action**2) penalty (Gym/Brax: 1e-4)
+        "reset_noise_scale": 0.1,  # qpos/qvel reset noise U(-s, s) (Gym/Brax: 0.1)
+        "exclude_current_positions_from_observation": True,  # drop torso x, y: 8-dim obs
+        "n_frames": 4,  # physics steps (dt 0.01) per env step: env dt 0.04 as in Gym/Brax
+    }
+
+
 def load_mj_model() -> mujoco.MjModel:
     """The swimmer's ``mujoco.MjModel`` (also the MuJoCo C reference in the tests)."""
     return mujoco.MjModel.from_xml_path(str(XML_PATH))
@@ -58,25 +74,21 @@ def load_mj_model() -> mujoco.MjModel:
 class Swimmer(PipelineEnv):
     """Gym/Brax Swimmer (3 links, 2 rotors, viscous fluid) stepped by MJX."""
 
-    def __init__(
-        self,
-        forward_reward_weight: float = 1.0,
-        ctrl_cost_weight: float = 1e-4,
-        reset_noise_scale: float = 0.1,
-        exclude_current_positions_from_observation: bool = True,
-        n_frames: int = 4,
-    ):
+    def __init__(self, **overrides: Any):
+        """``overrides``: keys of ``default_config()`` (where each default and its meaning are),
+        ``episode_length`` excepted (``envs.make`` hands it to the wrappers)."""
+        cfg = registry.constructor_config("swimmer", default_config, overrides)
         with warnings.catch_warnings():
             # mjcf.load_model warns that Brax's own pipelines are unmaintained; we use MJX.
             warnings.filterwarnings("ignore", message="Brax System", category=UserWarning)
             sys = mjcf.load_model(load_mj_model())
-        super().__init__(sys=sys, backend="mjx", n_frames=n_frames)
-        self._forward_reward_weight = forward_reward_weight
-        self._ctrl_cost_weight = ctrl_cost_weight
-        self._reset_noise_scale = reset_noise_scale
-        self._exclude_current_positions_from_observation = (
-            exclude_current_positions_from_observation
-        )
+        super().__init__(sys=sys, backend="mjx", n_frames=cfg["n_frames"])
+        self._forward_reward_weight = cfg["forward_reward_weight"]
+        self._ctrl_cost_weight = cfg["ctrl_cost_weight"]
+        self._reset_noise_scale = cfg["reset_noise_scale"]
+        self._exclude_current_positions_from_observation = cfg[
+            "exclude_current_positions_from_observation"
+        ]
 
     def reset(self, rng: jax.Array) -> State:
         _, rng_q, rng_qd = jax.random.split(rng, 3)
