@@ -40,3 +40,6 @@ report $C/fresh-seeds/runs $R/fresh-seeds/runs --metric eval --out $C/fresh-seed
 # hopper with a fixed MJX solver budget (1 iteration x 4 line-search steps, Brax's ant/humanoid
 # setting) on fresh seeds 100-104: PPO and calibrated DemoPPO (2-core CPU)
 report $R/solver-budget/runs --out $R/solver-budget
+# guidance methods on hopper (same solver budget, seeds 100-104, 1 M steps; 2-core CPU): the
+# solver-budget PPO and calibrated DemoPPO beside DAPG (alone and after BC), BC init and PPO + BC
+report $R/solver-budget/runs $R/baselines/runs --out $R/baselines
