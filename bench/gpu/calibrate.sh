@@ -5,7 +5,10 @@
 # boundary, every run of a job at the same epoch) and packs metrics.csv, config.yaml,
 # train_config.json, summary.json and its log into $OUT/<job>.tgz (no checkpoints: jobs are
 # sized to finish inside one call).
-#   usage: T=420 SEEDS=0 JOBS="hopper-grid hopper-ppo" bash bench/gpu/calibrate.sh
+#   usage: T=420 SEED=0 JOBS="hopper-grid hopper-ppo" bash bench/gpu/calibrate.sh
+#   jobs: hopper-grid, swimmer-grid (stage 1), hopper-stage2, swimmer-stage2 (stage 2; STOP=8:
+#   the short guidance's lfd.stop_epoch), hopper-chosen, swimmer-chosen (CHOSEN="lfd.* ..."),
+#   hopper-ppo, swimmer-ppo; default JOBS="hopper-grid hopper-ppo swimmer-grid swimmer-ppo"
 #   PRELUDE=/dev/null T=30 EXTRA="ppo.num_envs=2 ppo.unroll_length=16 ppo.update_epochs=2" \
 #     JOBS=hopper-grid bash bench/gpu/calibrate.sh        # a CPU dry run with the venv
 # Demonstrations: demos/hopper/sac100.npz, demos/swimmer/ppo100.npz (experiments/results/RESULTS.md).

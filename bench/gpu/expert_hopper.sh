@@ -1,4 +1,5 @@
 # Hopper PPO expert (massive preset) + demonstrations, on one GPU. Outputs in $OUT.
+#   usage: [STEPS=30000000] bash bench/gpu/expert_hopper.sh   (no time limit: see expert_hopper_short.sh)
 source bench/gpu/prelude.sh
 set -o pipefail
 STEPS=${STEPS:-30000000}

@@ -1,5 +1,6 @@
-# Short-lease variant: train the hopper PPO expert for at most T1 s, then record 40 episodes
+# The hopper PPO expert inside a time budget: train for at most T1 s, then record 40 episodes
 # from its newest checkpoint (whatever it reached). Outputs in $OUT.
+#   usage: [T1=150 STEPS=20000000] bash bench/gpu/expert_hopper_short.sh
 source bench/gpu/prelude.sh
 T1=${T1:-150}
 timeout $T1 python3 -m experiments.make_demos env=hopper expert.total_steps=${STEPS:-20000000} \

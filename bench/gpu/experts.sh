@@ -1,10 +1,13 @@
-# Issue 3 in ONE device call: experts for JOBS trained side by side on the
-# one GPU, each for at most T seconds of wall clock (PPO: time_limit_s, a checkpointed stop; SAC:
-# a step budget), then 100 deterministic episodes recorded there. Per job, $OUT/<job>.tgz holds
+# Experts and their demonstrations in one device call: experts for JOBS trained side by side on
+# the one GPU, each for at most T seconds of wall clock (PPO: time_limit_s, a checkpointed stop;
+# SAC: a step budget), then 100 deterministic episodes recorded there. Per job, $OUT/<job>.tgz holds
 # the exported policy (PPO: policy/ = policy.msgpack + policy.json; SAC: params.pkl + expert.json;
 # re-record anywhere with expert.checkpoint=...), learning curve, metrics, the make_demos log and,
 # when small, the dataset.
 #   usage: T=380 JOBS="hopper-sac ant" bash bench/gpu/experts.sh   (JAKA training: bench/gpu/jaka.sh)
+#   jobs: ant, humanoid, hopper, swimmer (PPO with the overrides below), hopper-sac and
+#   probe_reach-sac (SAC); a job <env>-<suffix> trains env <env>, and any other env name is PPO
+#   with only the common overrides. JOBS defaults to $ENVS, else "hopper-sac ant".
 # Jobs share the GPU by time-slicing: throughput-bound ones (ant, humanoid) starve
 # latency-bound ones (hopper's 1000-step sequential rollouts, SAC) - run at most two at once.
 source ${PRELUDE:-bench/gpu/prelude.sh}  # PRELUDE=/dev/null: a CPU dry run with the venv

@@ -1,4 +1,4 @@
-# Issue 5: JAKA press-the-button PPO runs on one GPU, side by side, each T seconds of training
+# JAKA press-the-button PPO runs on one GPU, side by side, each T seconds of training
 # (time_limit_s: a checkpointed stop), then the exported policy and bench/robot_distance.py over
 # N deterministic episodes. $OUT/<job>.tgz: log (with the robot_distance table), metrics.csv,
 # learning curve, configs, exported policy/; the latest checkpoint in 15 MiB parts (files from $OUT
