@@ -34,7 +34,7 @@ report $C/stage1/runs/swimmer-grid $C/stage1/runs/swimmer-ppo --max-steps 40000 
 report $C/stage2/runs/hopper-stage2 --out $C/stage2/hopper
 report $C/stage2/runs/swimmer-stage2 --out $C/stage2/swimmer
 # the chosen setting on fresh seeds 100-104 (2-core CPU; hopper, swimmer 1 M steps beside PPO
-# and eq. 5 as written (lfd=paper) on the same seeds; ant 3 M and humanoid 1.72 M steps beside PPO)
+# and eq. 5 as written (lfd=paper) on the same seeds; ant and humanoid 3 M steps beside PPO)
 report $C/fresh-seeds/runs $R/fresh-seeds/runs --out $C/fresh-seeds
 report $C/fresh-seeds/runs $R/fresh-seeds/runs --metric eval --out $C/fresh-seeds/eval
 # hopper with a fixed MJX solver budget (1 iteration x 4 line-search steps, Brax's ant/humanoid

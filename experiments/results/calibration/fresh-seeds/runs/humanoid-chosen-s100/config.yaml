@@ -34,6 +34,7 @@ ppo:
 lfd:
   ratio: 0.0
   demos: demos/humanoid/ppo100.npz
+  method: kmeans
   num_clusters: 8
   num_action_clusters: null
   threshold_mode: quantile
@@ -51,6 +52,13 @@ lfd:
   term: separate
   holdout: 0.02
   action_limit: 1.0
+  bc_pretrain: false
+  bc_steps: 2000
+  bc_batch: 256
+  bc_lr: 0.001
+  dapg_lambda0: 0.01
+  dapg_lambda1: 0.95
+  dapg_weight: paper
 logging:
   run_dir: runs/calib/humanoid-chosen-s100
   tensorboard: false
@@ -69,6 +77,7 @@ sweep:
   lfd:
     ratio: null
     demos: null
+    method: null
     num_clusters: null
     num_action_clusters: null
     threshold_mode: null
@@ -86,6 +95,13 @@ sweep:
     term: null
     holdout: null
     action_limit: null
+    bc_pretrain: null
+    bc_steps: null
+    bc_batch: null
+    bc_lr: null
+    dapg_lambda0: null
+    dapg_lambda1: null
+    dapg_weight: null
   ppo:
     num_envs: null
     unroll_length: null
@@ -115,5 +131,5 @@ resume: runs/calib/humanoid-chosen-s100
 init_from: null
 overwrite: false
 matmul_precision: highest
-time_limit_s: 6600.0
+time_limit_s: 1500.0
 compilation_cache_dir: ~/.cache/demoppo_jax/xla
