@@ -49,13 +49,17 @@ def _key_of(override: str) -> str:
     return override.split("=", 1)[0].lstrip("+~")
 
 
-def _valid_keys(config_name: str, argv: list[str], key: str) -> tuple[str, list[str] | None]:
-    """(the nearest ancestor of ``key`` in the config composed from ``argv``, the keys it holds;
-    None: a free-form dict, empty by default, that takes any key)."""
+def _compose(config_name: str, argv: list[str]):
     from hydra import compose
+
+    return compose(config_name, overrides=argv)
+
+
+def _valid_keys(base, key: str) -> tuple[str, list[str] | None]:
+    """(the nearest ancestor of ``key`` in the composed config ``base``, the keys it holds;
+    None: a free-form dict, empty by default, that takes any key)."""
     from omegaconf import DictConfig, OmegaConf
 
-    base = compose(config_name, overrides=argv)
     parts = key.split(".")[:-1]
     while parts and not isinstance(OmegaConf.select(base, ".".join(parts)), DictConfig):
         parts.pop()
@@ -79,19 +83,20 @@ def _unknown_key(config_name: str, argv: list[str], e: Exception) -> str | None:
         return None
     key = text.split("Could not override '", 1)[1].split("'", 1)[0]
     rest = [o for o in argv if _key_of(o) != key]
-    parent, valid = _valid_keys(config_name, rest, key)
+    parent, valid = _valid_keys(_compose(config_name, rest), key)
     return _unknown_msg(key, parent, valid) if valid else None
 
 
 def _check_added_keys(config_name: str, argv: list[str]) -> None:
     """``+key=v`` may add a key only inside a free-form (empty by default) dict such as
     ``env.overrides``: elsewhere the key would be added and never read."""
-    plain = [o for o in argv if not o.startswith("+")]  # the defaults decide what is free-form
-    for o in argv:
-        key = _key_of(o)
-        if not o.startswith("+") or key.startswith("hydra"):
-            continue
-        parent, valid = _valid_keys(config_name, plain, key)
+    added = [_key_of(o) for o in argv if o.startswith("+") and not _key_of(o).startswith("hydra")]
+    if not added:
+        return
+    # composed once, without the additions: the defaults decide what is free-form
+    base = _compose(config_name, [o for o in argv if not o.startswith("+")])
+    for key in added:
+        parent, valid = _valid_keys(base, key)
         if valid is None:
             continue
         child = key[len(parent) + 1 :].split(".")[0] if parent else key.split(".")[0]

@@ -180,9 +180,9 @@ def frames_from_dataset(dataset) -> DemoFrames:
 
 
 class Guidance:
-    """A demonstration method. ``batch`` builds the epoch's aux rows (None: no term this
-    method); ``term`` is their loss; ``pretrains`` says whether ``pretrain`` runs before the
-    first epoch. Every array shape is static; swept settings arrive traced in ``hparams``."""
+    """A demonstration method. ``batch`` builds the epoch's aux rows (called only when
+    ``uses_batch``); ``term`` is their loss; ``pretrains`` says whether ``pretrain`` runs before
+    the first epoch. Every array shape is static; swept settings arrive traced in ``hparams``."""
 
     name: ClassVar[str]
     uses_batch: ClassVar[bool] = True  # False: no aux rows in any epoch (plain PPO after init)
@@ -199,7 +199,7 @@ class Guidance:
 
         return behaviour_cloning(key, self.cfg, self.networks, policy_params, normalizer, demos, hp)
 
-    def batch(self, ctx: EpochContext) -> tuple[AuxBatch | None, dict[str, jax.Array]]:
+    def batch(self, ctx: EpochContext) -> tuple[AuxBatch, dict[str, jax.Array]]:
         raise NotImplementedError
 
     def term(self, aux: AuxBatch, logp: jax.Array, form, clip_eps):

@@ -59,9 +59,6 @@ class BCInit(Guidance):
     def pretrains(self) -> bool:
         return True
 
-    def batch(self, ctx: EpochContext):
-        return None, {}
-
 
 class BCAux(Guidance):
     """``lfd.method=bc_aux``: PPO's loss plus lfd.coef * lfd.decay^epoch x the BC negative

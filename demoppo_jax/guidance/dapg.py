@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from demoppo_jax.guidance.base import EpochContext, Guidance, knob, uniform_rows
+from demoppo_jax.guidance.base import EpochContext, Guidance, active_rows, knob, uniform_rows
 
 
 class DAPG(Guidance):
@@ -31,5 +31,5 @@ class DAPG(Guidance):
         if cfg.dapg_weight == "paper":
             w = w * jnp.max(ctx.e_advantage)
         # the loss term is a mean over the counted rows: n_active / |E| makes it a sum / |E|
-        n_active = jnp.floor(ctx.ratio * n)
+        _, n_active = active_rows(ctx.ratio, n, self.capacity)
         return uniform_rows(cfg, self.networks, self.capacity, ctx, w * n_active / n, w)
