@@ -1,8 +1,9 @@
 """Task statistics of a trained robot policy (deterministic, 8 episodes, randomised targets).
 
 inmoov: fingertip-tomato distance after the first step vs at the end (and within 0.1 m);
-jaka: tool-button distance, fraction of episodes that pressed the button, obstacle contacts, and
-the press rate split by whether the obstacle starts out moving towards the button.
+jaka: tool-button distance, fraction of episodes that pressed the button, obstacle contacts, the
+closest arm-link clearance, and the press rate split by whether the obstacle starts out moving
+towards the button. Both: the episode return under the env's reward.
 
 python bench/robot_distance.py <run dir, exported policy dir or scripted:ENV> [episodes]
     [--per-episode] [--steps=T] [--seed=S] [--scripted=KEY=VALUE,...]
@@ -56,7 +57,10 @@ else:
     env = trainer.env.unwrapped
     T = T or trainer.env.episode_length
     name = trainer.config.env
-KEYS = {"inmoov": ("reward_distance",), "jaka": ("dist", "pressed", "contacts", "obstacle_dist")}
+KEYS = {
+    "inmoov": ("reward_distance",),
+    "jaka": ("dist", "pressed", "contacts", "obstacle_dist", "clearance"),
+}
 if name not in KEYS:
     sys.exit(f"robot_distance: env {name!r} is not a robot; valid: {', '.join(KEYS)}")
 
@@ -67,7 +71,7 @@ def roll(key):
 
     def f(s, _):
         s = jax.vmap(env.step)(s, policy(s.obs))
-        return s, {k: s.metrics[k] for k in KEYS[name]}
+        return s, {"reward": s.reward, **{k: s.metrics[k] for k in KEYS[name]}}
 
     s, m = jax.lax.scan(f, s0, None, length=T)
     return m, s0, s
@@ -76,7 +80,8 @@ def roll(key):
 m, first, last = jax.device_get(roll(jax.random.PRNGKey(seed)))  # metrics each [T, N]
 ds = np.asarray(-m["reward_distance"] if name == "inmoov" else m["dist"])
 what = "fingertip-tomato" if name == "inmoov" else "tool-button"
-print(f"{name}: {N} episodes of {T} steps")
+ret = np.asarray(m["reward"]).sum(0)
+print(f"{name}: {N} episodes of {T} steps; episode return {ret.mean():.1f} ± {ret.std():.1f}")
 print(f"{what} distance after step 1: {ds[0].mean():.3f} ± {ds[0].std():.3f} m")
 print(f"{what} distance at the end:   {ds[-1].mean():.3f} ± {ds[-1].std():.3f} m")
 print(f"closest in episode: {ds.min(0).mean():.3f} m; within 0.1 m at the end: "
@@ -88,6 +93,9 @@ if name == "jaka":
           f"{pressed.mean():.0%}")  # fmt: skip
     print(f"arm-obstacle contacts: {(contacts.max(0) > 0).mean():.0%} of episodes touched; "
           f"{contacts.sum(0).mean():.1f} contact-steps per episode")  # fmt: skip
+    clear = np.asarray(m["clearance"]).min(0)  # closest any arm link came to the obstacle
+    print(f"closest arm-link clearance in episode: {clear.mean():.3f} ± {clear.std():.3f} m "
+          f"(median {np.median(clear):.3f} m)")  # fmt: skip
     # does the obstacle start out moving towards the button (it then sweeps across it)?
     button_x = np.asarray(first.info["button_pos"])[:, 0]
     obstacle_x = np.asarray(first.pipeline_state.mocap_pos)[:, env._obst_mocap, 0]

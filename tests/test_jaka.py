@@ -158,7 +158,7 @@ def test_reset_step_structure(env):
     assert jax.tree.structure(s0) == jax.tree.structure(s1)
     for a, b in zip(jax.tree.leaves(s0), jax.tree.leaves(s1), strict=True):
         assert (a.shape, a.dtype, a.weak_type) == (b.shape, b.dtype, b.weak_type)
-    assert s0.obs.shape == (env.observation_size,) == (26,)
+    assert s0.obs.shape == (env.observation_size,) == (32,)  # 26 + the 6 link clearances
     assert s0.obs.dtype == s0.reward.dtype == s0.done.dtype == jnp.float32
     assert set(s0.metrics) >= {"reward_dist", "reward_obstacle", "reward_contact", "reward_press"}
 
@@ -167,11 +167,12 @@ def test_reward_improves_as_tool_approaches(env, fns, state0):
     kw = env._reward_kw  # noqa: SLF001 - the env's own weights
     dists = jnp.array([1.0, 0.6, 0.41, 0.39, 0.2, 0.1, 0.05, 0.02])
     far = jnp.full_like(dists, 1.0)
-    terms = jaka.reward_terms(dists, far, jnp.zeros_like(dists), jnp.zeros_like(dists), **kw)
+    zero, clear = jnp.zeros_like(dists), jnp.ones((6,))
+    terms = jaka.reward_terms(dists, far, zero, zero, clear, **kw)
     r = np.asarray(terms["reward_dist"])
     assert np.all(np.diff(r) > 0), r
-    near_t = jaka.reward_terms(jnp.float32(0.4 - 1e-4), 1.0, 0.0, 0.0, **kw)["reward_dist"]
-    far_t = jaka.reward_terms(jnp.float32(0.4 + 1e-4), 1.0, 0.0, 0.0, **kw)["reward_dist"]
+    near_t = jaka.reward_terms(jnp.float32(0.4 - 1e-4), 1.0, 0.0, 0.0, clear, **kw)["reward_dist"]
+    far_t = jaka.reward_terms(jnp.float32(0.4 + 1e-4), 1.0, 0.0, 0.0, clear, **kw)["reward_dist"]
     assert abs(float(near_t - far_t)) < 1e-3  # continuous at the threshold
     # in the simulator: same arm pose, button placed ever closer below the tool tip
     _, step = fns
@@ -203,6 +204,59 @@ def test_obstacle_contact_detected_and_penalised(env, fns, state0):
     kw = env._reward_kw  # noqa: SLF001
     np.testing.assert_allclose(s1.metrics["reward_contact"], -kw["contact_weight"] * n)
     assert np.all(np.asarray(s1.metrics["reward_contact"])[:3] < 0)
+    # the touching links have negative clearance and cost the full clearance weight
+    clear = np.asarray(s1.metrics["clearance"])
+    assert np.all(clear[:3] < 0) and clear[3] > kw["clearance_margin"], clear
+    r_clear = np.asarray(s1.metrics["reward_clearance"])
+    assert np.all(r_clear[:3] <= -kw["clearance_weight"]) and r_clear[3] == 0.0, r_clear
+
+
+def test_segment_distance_by_hand():
+    sd = jaka.segment_distance
+    f = lambda *p: float(sd(*(jnp.asarray(x, jnp.float32) for x in p)))  # noqa: E731
+    # perpendicular, crossing above one another 0.3 apart
+    assert f((-1, 0, 0), (1, 0, 0), (0, -1, 0.3), (0, 1, 0.3)) == pytest.approx(0.3, abs=1e-6)
+    # parallel, overlapping in x, 0.2 apart; end to end along a line (gap 0.5)
+    assert f((0, 0, 0), (1, 0, 0), (0.5, 0.2, 0), (2, 0.2, 0)) == pytest.approx(0.2, abs=1e-6)
+    assert f((0, 0, 0), (1, 0, 0), (1.5, 0, 0), (3, 0, 0)) == pytest.approx(0.5, abs=1e-6)
+    # a point (sphere) beyond a segment's end, and beside its middle
+    assert f((3, 4, 0), (3, 4, 0), (0, 0, 0), (0, 0, 1)) == pytest.approx(5.0, abs=1e-6)
+    assert f((0, 0, 0), (0, 0, 2), (0.4, 0, 1), (0.4, 0, 1)) == pytest.approx(0.4, abs=1e-6)
+
+
+def test_clearance_term_by_hand(env):
+    kw = {**env._reward_kw, "clearance_weight": 10.0, "clearance_margin": 0.1}  # noqa: SLF001
+    clear = jnp.array([0.2, 0.05, 0.0, -0.02, 0.1, 1.0])  # per link (m)
+    terms = jaka.reward_terms(jnp.float32(1.0), 1.0, 0.0, 0.0, clear, **kw)
+    # (0.1 - c) / 0.1 clipped to [0, 1], squared: 0, 0.25, 1, 1, 0, 0
+    assert float(terms["reward_clearance"]) == pytest.approx(-10.0 * 2.25, rel=1e-6)
+
+
+def test_link_clearances_match_mujoco(env):
+    """Each link's clearance equals MuJoCo's mj_geomDistance (min over the link's geoms)."""
+    m, rng = env.mj_model, np.random.default_rng(3)
+    clear = jax.jit(env.link_clearances)
+    for i, geom in enumerate(("upper_arm", "forearm", "tool_tip", "wrist2")):
+        d = mujoco.MjData(m)
+        d.qpos[:6] = rng.uniform(-1.5, 1.5, 6)
+        mujoco.mj_kinematics(m, d)
+        d.mocap_pos[0] = d.geom_xpos[m.geom(geom).id] + rng.normal(0.0, 0.08, 3)
+        mujoco.mj_kinematics(m, d)
+        ref = np.full(len(C.ARM_LINKS), np.inf)
+        for g in C.ARM_GEOMS:
+            gid = m.geom(g).id
+            dist = mujoco.mj_geomDistance(m, d, gid, m.geom(C.OBSTACLE_GEOM).id, 10.0, None)
+            link = C.ARM_LINKS.index(m.body(m.geom_bodyid[gid]).name)
+            ref[link] = min(ref[link], dist)
+        np.testing.assert_allclose(clear(mjx.put_data(m, d)), ref, atol=1e-5)
+        assert i > 1 or ref.min() < 0.1  # the obstacle sits at a link: some link is near it
+
+
+def test_original_observation_and_reward_remain_available():
+    env = registry.make("jaka", clearance_obs=False, clearance_weight=0.0)
+    assert env.observation_size == 26  # the shipped policies' (their policy.json names these)
+    with pytest.raises(ValueError, match="clearance_margin must be > 0"):
+        registry.make("jaka", clearance_margin=0.0)
 
 
 def test_button_press(env, fns, state0):

@@ -4,7 +4,13 @@
 ``envs.jaka.default_config()`` lists every tunable with a comment.
 """
 
-from envs.jaka.press_button import JakaPressButton, default_config, factory, reward_terms
+from envs.jaka.press_button import (
+    JakaPressButton,
+    default_config,
+    factory,
+    reward_terms,
+    segment_distance,
+)
 from envs.jaka.scripted import make_policy as scripted_policy
 from envs.registry import register
 
@@ -16,4 +22,11 @@ register(
     scripted_expert=scripted_policy,
 )
 
-__all__ = ["JakaPressButton", "default_config", "factory", "reward_terms", "scripted_policy"]
+__all__ = [
+    "JakaPressButton",
+    "default_config",
+    "factory",
+    "reward_terms",
+    "scripted_policy",
+    "segment_distance",
+]

@@ -34,6 +34,7 @@ ARM_GEOMS = (
     "tool_shaft",
     "tool_tip",
 )
+ARM_LINKS = ("link1", "link2", "link3", "link4", "link5", "link6")  # bodies of ARM_GEOMS
 TOOL_GEOM = "tool_tip"  # the only geom that touches the button cap
 BUTTON_CAP_GEOM = "button_cap"
 OBSTACLE_GEOM = "obstacle"

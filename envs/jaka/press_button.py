@@ -14,10 +14,10 @@ while a capsule obstacle slides back and forth along x through the workspace.
   ``action * action_scale`` (default 0.0628 rad = the Zu 7's 3.14 rad/s joint speed limit times
   the 0.02 s control period). Either way the targets live in ``data.ctrl`` (part of the physics
   state), clipped to the joint ranges, so no extra bookkeeping is needed.
-* **Observation** (26): joint angles (6), joint velocities (6), button - tool (3),
-  tool - obstacle (3), target - joint angle (6, the servo lag, which the delta scheme makes part
-  of the state), the obstacle's direction of motion (1, +-1) and the cap's press depth as a
-  fraction of its travel (1).
+* **Observation** (32; 26 with ``clearance_obs=False``): joint angles (6), joint velocities
+  (6), button - tool (3), tool - obstacle (3), target - joint angle (6, the servo lag, which the
+  delta scheme makes part of the state), the obstacle's direction of motion (1, +-1), the cap's
+  press depth as a fraction of its travel (1) and each arm link's clearance (6, link1..link6).
 * **Reward** (original: ``r = 1/(5d) - 0.9 if d < 0.4 else -d``; ``r -= (0.2/d_o)^2``;
   ``r -= 10 * n_contacts``), plus a bonus while the button is pressed::
 
@@ -25,11 +25,17 @@ while a capsule obstacle slides back and forth along x through the workspace.
                         with k = dist_inv_scale, t = dist_threshold, c = 1/(k t) + t (continuous)
       reward_obstacle = -obstacle_weight * (obstacle_scale / max(d_o, obstacle_dist_min))^2
       reward_contact  = -contact_weight * n_contacts
+      reward_clear    = -clearance_weight * sum_l clip((m - c_l) / m, 0, 1)^2, m = clearance_margin
       reward_press    = press_bonus * pressed
 
   d = |tool tip - button top|, d_o = |tool tip - obstacle centre|, n_contacts = arm-obstacle
   contacts with penetration (after the last physics substep), pressed = cap pushed down by at
-  least ``press_depth``. Each term is in ``state.metrics``.
+  least ``press_depth``. c_l = the clearance of arm link l: the smallest surface distance of its
+  collision capsules to the obstacle's (negative when they overlap). Each term is in
+  ``state.metrics`` (reward_clear as ``reward_clearance``), with ``clearance`` (the smallest
+  c_l). The clearance term and observation are this env's addition to the original, which
+  shaped only the tool tip's distance: contacts of the upper arm and forearm, not the tool,
+  dominated (docs/jaka-notes.md).
 * **Floor**: arm geoms collide with the floor (``floor_collision``, default on; as in the
   original's PyBullet ground plane). Without it a policy learnt to fold the arm through the floor.
   Floor contacts are neither counted nor penalised as obstacle contacts.
@@ -76,8 +82,30 @@ REWARD_KEYS = (
     "obstacle_scale",
     "obstacle_dist_min",
     "contact_weight",
+    "clearance_weight",
+    "clearance_margin",
     "press_bonus",
 )
+
+
+def segment_distance(p1: jax.Array, q1: jax.Array, p2: jax.Array, q2: jax.Array) -> jax.Array:
+    """Distance between segments p1-q1 and p2-q2 (batched over leading axes; either may be a
+    point). Ericson, Real-Time Collision Detection, 5.1.9."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a, e = jnp.sum(d1 * d1, -1), jnp.sum(d2 * d2, -1)
+    b, c, f = jnp.sum(d1 * d2, -1), jnp.sum(d1 * r, -1), jnp.sum(d2 * r, -1)
+    tiny = 1e-12
+    safe_a, safe_e = jnp.maximum(a, tiny), jnp.maximum(e, tiny)
+    denom = a * e - b * b  # >= 0; 0 for parallel segments (then any s: take 0)
+    s = jnp.where(denom > tiny, jnp.clip((b * f - c * e) / jnp.maximum(denom, tiny), 0, 1), 0.0)
+    s = jnp.where(e > tiny, s, jnp.clip(-c / safe_a, 0.0, 1.0))  # p2-q2 a point: t = 0
+    s = jnp.where(a > tiny, s, 0.0)
+    t = jnp.where(e > tiny, (b * s + f) / safe_e, 0.0)
+    # t outside [0, 1]: clamp it and recompute s for it
+    t_c = jnp.clip(t, 0.0, 1.0)
+    s = jnp.where((t != t_c) & (a > tiny), jnp.clip((t_c * b - c) / safe_a, 0.0, 1.0), s)
+    diff = (p1 + s[..., None] * d1) - (p2 + t_c[..., None] * d2)
+    return jnp.linalg.norm(diff, axis=-1)
 
 
 def reward_terms(
@@ -85,6 +113,7 @@ def reward_terms(
     obstacle_dist: jax.Array,
     n_contacts: jax.Array,
     pressed: jax.Array,
+    clearances: jax.Array,
     *,
     dist_weight: float,
     dist_threshold: float,
@@ -94,6 +123,8 @@ def reward_terms(
     obstacle_scale: float,
     obstacle_dist_min: float,
     contact_weight: float,
+    clearance_weight: float,
+    clearance_margin: float,
     press_bonus: float,
 ) -> dict[str, jax.Array]:
     """The reward terms (float32 scalars); their sum is the reward. See the module docstring."""
@@ -103,10 +134,12 @@ def reward_terms(
     r_obst = (
         -obstacle_weight * (obstacle_scale / jnp.maximum(obstacle_dist, obstacle_dist_min)) ** 2
     )
+    near_obstacle = jnp.clip((clearance_margin - clearances) / clearance_margin, 0.0, 1.0)
     return {
         "reward_dist": _f32(r_dist),
         "reward_obstacle": _f32(r_obst),
         "reward_contact": _f32(-contact_weight * n_contacts),
+        "reward_clearance": _f32(-clearance_weight * jnp.sum(near_obstacle**2, -1)),
         "reward_press": _f32(press_bonus * pressed),
     }
 
@@ -141,6 +174,9 @@ class JakaPressButton(Env):
         self._obst_speed = float(cfg["obstacle_speed"])
         self._obst_xlim = tuple(map(float, cfg["obstacle_x_limits"]))
         self._press_depth = float(cfg["press_depth"])
+        self._clearance_obs = bool(cfg["clearance_obs"])
+        if not cfg["clearance_margin"] > 0:
+            raise ValueError(f"clearance_margin must be > 0 (m), got {cfg['clearance_margin']!r}")
         self._reward_kw = {k: cfg[k] for k in REWARD_KEYS}
         if self._init_qpos.shape != (6,):
             raise ValueError(f"init_qpos must have 6 entries, got {self._init_qpos.shape}")
@@ -159,6 +195,17 @@ class JakaPressButton(Env):
         self._obst_body = m.body(C.OBSTACLE_BODY).id
         self._obst_geom = m.geom(C.OBSTACLE_GEOM).id
         self._obst_z = float(m.body_pos[self._obst_body][2])
+        # collision capsules (a sphere: half-length 0) of the arm and the obstacle; link of each
+        geoms = [m.geom(g).id for g in C.ARM_GEOMS]
+        capsule = {int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_SPHERE)}
+        if any(int(m.geom_type[g]) not in capsule for g in [*geoms, self._obst_geom]):
+            raise ValueError("the JAKA clearance needs capsule or sphere collision geoms")
+        self._arm_geoms = np.array(geoms)
+        half = np.where(m.geom_type == mujoco.mjtGeom.mjGEOM_CAPSULE, m.geom_size[:, 1], 0.0)
+        self._geom_half = np.asarray(half, np.float32)
+        self._geom_radius = np.asarray(m.geom_size[:, 0], np.float32)
+        links = [m.body(b).name for b in m.geom_bodyid[self._arm_geoms]]
+        self._link_of_geom = np.array([C.ARM_LINKS.index(n) for n in links])
 
     # ------------------------------------------------------------------ API
     @property
@@ -167,7 +214,7 @@ class JakaPressButton(Env):
 
     @property
     def observation_size(self) -> int:
-        return 26
+        return 26 + (len(C.ARM_LINKS) if self._clearance_obs else 0)
 
     @property
     def action_size(self) -> int:
@@ -278,6 +325,21 @@ class JakaPressButton(Env):
         hit = (geom[:, 0] == self._obst_geom) | (geom[:, 1] == self._obst_geom)
         return jnp.sum(hit & (con.dist < 0.0)).astype(_F32)
 
+    def link_clearances(self, data: mjx.Data) -> jax.Array:
+        """[6] each arm link's (``C.ARM_LINKS``) clearance to the obstacle (m): the smallest
+        surface distance of its collision capsules to the obstacle's, negative when overlapping."""
+
+        def segment(g):
+            axis = data.geom_xmat[g][..., :, 2] * self._geom_half[g][..., None]
+            return data.geom_xpos[g] - axis, data.geom_xpos[g] + axis
+
+        p1, q1 = segment(self._arm_geoms)
+        p2, q2 = segment(self._obst_geom)
+        dist = segment_distance(p1, q1, p2[None], q2[None])
+        gap = dist - self._geom_radius[self._arm_geoms] - self._geom_radius[self._obst_geom]
+        per_link = jnp.full((len(C.ARM_LINKS),), jnp.inf, _F32)
+        return per_link.at[self._link_of_geom].min(_f32(gap))
+
     def _observe(self, data: mjx.Data, direction: jax.Array):
         tool = data.site_xpos[self._tool_site]
         button = data.site_xpos[self._button_site]
@@ -288,7 +350,8 @@ class JakaPressButton(Env):
         obst_dist = jnp.linalg.norm(tool - obstacle)
         n_contacts = self.n_obstacle_contacts(data)
         pressed = _f32(depth >= self._press_depth)
-        terms = reward_terms(dist, obst_dist, n_contacts, pressed, **self._reward_kw)
+        clear = self.link_clearances(data)
+        terms = reward_terms(dist, obst_dist, n_contacts, pressed, clear, **self._reward_kw)
         reward = _f32(sum(terms.values()))
         metrics = {
             **terms,
@@ -296,6 +359,7 @@ class JakaPressButton(Env):
             "obstacle_dist": _f32(obst_dist),
             "contacts": n_contacts,
             "pressed": pressed,
+            "clearance": jnp.min(clear),
         }
         obs = jnp.concatenate(
             [
@@ -306,6 +370,7 @@ class JakaPressButton(Env):
                 data.ctrl - q,
                 direction[None],
                 (depth / C.BUTTON_TRAVEL)[None],
+                *([clear] if self._clearance_obs else []),
             ]
         )
         return _f32(obs), metrics, reward
@@ -358,6 +423,13 @@ def default_config() -> dict[str, Any]:
         "obstacle_scale": 0.2,  # scale in -(scale/d_o)^2 (original 0.2 m)
         "obstacle_dist_min": 0.05,  # d_o is clipped from below at this (m)
         "contact_weight": 10.0,  # penalty per arm-obstacle contact (original 10; continuous 40)
+        # each arm link within clearance_margin of the obstacle costs up to clearance_weight per
+        # step (not in the original, whose shaping saw only the tool: the shipped policy's
+        # contacts are the upper arm's and forearm's, 81 % of them after the press;
+        # docs/jaka-notes.md); 0 = the original reward
+        "clearance_weight": 10.0,
+        "clearance_margin": 0.1,  # m
+        "clearance_obs": True,  # the 6 link clearances in the observation (False: the original 26)
         "press_bonus": 10.0,  # bonus per step while the button is pressed
         "floor_collision": True,  # arm-floor contacts (off: the arm passes through the floor)
         "control": "cartesian",  # cartesian: tool motion (3, IK) | joint: delta joint targets (6)

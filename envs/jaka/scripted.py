@@ -34,7 +34,7 @@ def make_policy(
     safe_z: float = 0.75,
     press_below: float = 0.01,
 ):
-    """``policy(obs [B, 26], key) -> action [B, 3]`` for a ``JakaPressButton`` ``env``."""
+    """``policy(obs [B, obs size], key) -> action [B, 3]`` for a ``JakaPressButton`` ``env``."""
     if env.action_size != 3:
         raise ValueError("the scripted jaka expert needs control='cartesian' (3-D tool actions)")
     sys = env.sys
