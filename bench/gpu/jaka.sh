@@ -7,7 +7,8 @@
 #   usage: T=130 [U=64 MB=4 N=96] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh
 #   jobs: jaka, jaka-long, jaka-bonus (paper preset); jaka2k, jaka2k-g995 (2000-step
 #   episodes, Brax-style minibatch PPO); jaka2k-lfd (jaka2k as DemoPPO, td_positive, on
-#   100 scripted episodes recorded first, inside its T); at most two at once (see experts.sh)
+#   100 scripted episodes recorded first, inside its T); jaka2k-calib (the same with the
+#   calibrated lfd defaults at ratio 0.4); at most two at once (see experts.sh)
 source ${PRELUDE:-bench/gpu/prelude.sh}
 T=${T:-130}
 U=${U:-250}  # paper-preset jobs: steps per env per epoch (short runs: 64, for more PPO epochs in T)
@@ -24,13 +25,14 @@ BRAX="preset=massive ppo.num_envs=2048 ppo.unroll_length=64 ppo.num_minibatches=
 # per job: episode length and overrides. jaka-long: 500-step episodes, so the button is free
 # again after the obstacle's sweep (the 250-step policy never presses when the obstacle comes)
 declare -A EP=([jaka]=250 [jaka-long]=500 [jaka-bonus]=250 [jaka2k]=2000 [jaka2k-g995]=2000
-  [jaka2k-lfd]=2000)
+  [jaka2k-lfd]=2000 [jaka2k-calib]=2000)
 DEMOS=/tmp/r/scripted.npz  # the -lfd jobs' scripted demonstrations, recorded in the call
 declare -A ARGS=([jaka]="$PAPER" [jaka-long]="$PAPER"
   [jaka-bonus]="$PAPER ++env.overrides.press_bonus=50.0"
   [jaka2k]="$BRAX ppo.gamma=0.99" [jaka2k-g995]="$BRAX ppo.gamma=0.995"
   [jaka2k-lfd]="$BRAX ppo.gamma=0.99 lfd.ratio=0.2 lfd.advantage=td_positive lfd.stop_epoch=60
-    lfd.demos=$DEMOS")
+    lfd.demos=$DEMOS"
+  [jaka2k-calib]="$BRAX ppo.gamma=0.99 lfd.ratio=0.4 lfd.action_limit=0.995 lfd.demos=$DEMOS")
 COMMON="env=jaka total_steps=10000000000 logging.progress=false logging.tensorboard=false
   num_eval_envs=16"
 mkdir -p /tmp/r
@@ -41,9 +43,9 @@ one() {
       > /tmp/r/$j.log 2>&1
   else
     local t=$T t0=$SECONDS
-    if [[ $j == *-lfd ]]; then  # record the demonstrations first, on the same 2000-step episodes
+    if [[ $j == *-lfd || $j == *-calib ]]; then  # record the demonstrations first, on the same 2000-step episodes
       timeout 200 python3 -m experiments.make_demos env=jaka expert.algo=scripted \
-        env.episode_length=${EP[$j]} out=$DEMOS > /tmp/r/$j.demos.log 2>&1
+        env.episode_length=${EP[$j]} out=$DEMOS overwrite=true > /tmp/r/$j.demos.log 2>&1
       t=$((T - SECONDS + t0))
     fi
     timeout $((t + 90)) python3 -m experiments.run $COMMON ${ARGS[$j]} \
