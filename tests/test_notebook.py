@@ -1,4 +1,4 @@
-"""Runs ``notebooks/quickstart.ipynb`` top to bottom, the way a reader would.
+"""Runs the notebooks (``quickstart.ipynb``, ``04_results.ipynb``) top to bottom, as a reader would.
 
 No nbformat / nbclient: the .ipynb JSON is parsed with ``json`` and every code cell is
 ``exec``'d in order in one shared namespace (shell / magic lines starting with ``!`` or ``%``
@@ -17,10 +17,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK = ROOT / "notebooks" / "quickstart.ipynb"
+RESULTS_NOTEBOOK = ROOT / "notebooks" / "04_results.ipynb"
 
 
-def _load() -> dict:
-    return json.loads(NOTEBOOK.read_text(encoding="utf-8"))
+def _load(path: Path = NOTEBOOK) -> dict:
+    return json.loads(path.read_text(encoding="utf-8"))
 
 
 def _code_cells(nb: dict) -> list[str]:
@@ -36,8 +37,7 @@ def _code_cells(nb: dict) -> list[str]:
     return out
 
 
-def test_notebook_is_valid_and_clean():
-    nb = _load()
+def _check_valid_and_clean(nb: dict, name: str) -> None:
     assert nb["nbformat"] == 4
     assert nb["metadata"]["kernelspec"]["language"] == "python"
     cells = nb["cells"]
@@ -47,7 +47,12 @@ def test_notebook_is_valid_and_clean():
         if cell["cell_type"] == "code":
             assert cell.get("outputs") == [], f"cell {i} has stored outputs"
     for i, src in enumerate(_code_cells(nb)):
-        compile(src, f"{NOTEBOOK.name}[code cell {i}]", "exec")  # SyntaxError names the cell
+        compile(src, f"{name}[code cell {i}]", "exec")  # SyntaxError names the cell
+
+
+def test_notebook_is_valid_and_clean():
+    nb = _load()
+    _check_valid_and_clean(nb, NOTEBOOK.name)
     text = json.dumps(nb)
     for api in ("envs.names()", "jax.jit(jax.vmap(trainer.train))(keys)", "run_chunks(",
                 "record_episodes(", "from_arrays(", "frames_from_dataset(", "lfd_sweep=",
@@ -92,3 +97,24 @@ def test_notebook_runs_top_to_bottom(tmp_path, monkeypatch):
     # Section 6: the checkpoint exists and the loaded policy is the trained one.
     assert (tmp_path / "quickstart_out" / "ppo_run" / "checkpoints").is_dir()
     assert ns["same"]
+
+
+def test_results_notebook_draws_table1_from_the_committed_runs(tmp_path, monkeypatch):
+    nb = _load(RESULTS_NOTEBOOK)
+    _check_valid_and_clean(nb, RESULTS_NOTEBOOK.name)
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("DEMOPPO_REPO", str(ROOT))
+    ns: dict = {"__name__": "__main__"}
+    try:
+        for i, src in enumerate(_code_cells(nb)):
+            exec(compile(src, f"{RESULTS_NOTEBOOK.name}[code cell {i}]", "exec"), ns)
+    finally:
+        plt.close("all")
+    assert sorted(ns["curves"]) == ["ant", "hopper", "humanoid", "swimmer"]
+    # per env: the calibrated DemoPPO (+ eq. 5 on hopper and swimmer) x the four levels
+    assert len(ns["rows"]) == (4 + 2) * 4
+    assert (tmp_path / "results_out" / "table1.md").is_file()
+    assert "IQM" in ns["tables"]["final"]
