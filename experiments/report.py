@@ -63,6 +63,7 @@ FREE_KEYS = (
     "total_steps",
     "num_devices",
     "init_from",
+    "compilation_cache_dir",
     "epochs_per_chunk",
     "num_eval_envs",
 )

@@ -372,3 +372,11 @@ def test_run_learning_curve_groups_runs_by_method(tmp_path, monkeypatch):
     assert lg.plot(title="hopper").exists()
     assert lines == ["PPO (2 seeds)", "DemoPPO ratio 0.2 coef=0.1 (2 seeds)",
                      "DemoPPO ratio 0.2 coef=1.0 (2 seeds)"]  # fmt: skip
+
+
+def test_run_bookkeeping_keys_may_differ(tmp_path):
+    # a run from before compilation_cache_dir existed compares with one that has it
+    ppo = write_run(tmp_path / "ppo", {0.0: ppo_curve})
+    demo = write_run(tmp_path / "demo", {0.2: fast_curve}, extra={"compilation_cache_dir": "/x"})
+    rp.report([str(ppo), str(demo)], tmp_path / "out", resamples=200, plots=False)
+    assert {r["env"] for r in table(tmp_path / "out")} == {"hopper"}
