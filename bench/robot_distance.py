@@ -6,7 +6,7 @@ closest arm-link clearance, and the press rate split by whether the obstacle sta
 towards the button. Both: the episode return under the env's reward.
 
 python bench/robot_distance.py <run dir, exported policy dir or scripted:ENV> [episodes]
-    [--per-episode] [--steps=T] [--seed=S] [--scripted=KEY=VALUE,...]
+    [--per-episode] [--steps=T] [--seed=S] [--scripted=KEY=VALUE,...] [--runs=all|R,R,...]
 
 ``--steps=T``: roll T steps per episode instead of the training episode length (the env has no
 terminal state, so a longer roll is the same task with more time).
@@ -15,6 +15,10 @@ terminal state, so a longer roll is the same task with more time).
 final button - tool, closest obstacle distance, joint targets at their limits, final joints.
 
 ``--seed=S``: the episodes' PRNG seed (default 7).
+
+``--runs=all`` (or a comma list of run indices): every run of a multi-run directory (seeds x
+settings), each with the same episodes and one compile, then one line per run (its seed and LfD
+ratio) with the task figures; default: run 0 only.
 
 ``scripted:jaka``: the env's scripted expert (``make_demos expert.algo=scripted``) at the env's
 default episode length; ``--scripted=safe_y=0.05,retreat_ahead=0.45`` sets its arguments.
@@ -30,7 +34,8 @@ from demoppo_jax import checkpoint as ckpt
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 flags = dict((a.split("=", 1) + [""])[:2] for a in sys.argv[1:] if a.startswith("--"))
 usage = f"usage: {' '.join(__doc__.split(chr(10) * 2)[2].split())} (got {sys.argv[1:]})"
-if not args or set(flags) - {"--per-episode", "--steps", "--seed", "--scripted"} or len(args) > 2:
+known = {"--per-episode", "--steps", "--seed", "--scripted", "--runs"}
+if not args or set(flags) - known or len(args) > 2:
     sys.exit(usage)
 try:
     N = int(args[1]) if len(args) > 1 else 8
@@ -50,13 +55,35 @@ if args[0].startswith("scripted:"):
     if name not in envs.names() or envs.spec(name).scripted_expert is None:
         sys.exit(f"robot_distance: no scripted expert for {name!r}")
     env = envs.make(name)
-    policy = envs.spec(name).scripted_expert(env, **kw)  # a bad key: TypeError naming it
+    scripted = envs.spec(name).scripted_expert(env, **kw)  # a bad key: TypeError naming it
     T = T or env.episode_length
+
+    def policy(obs, params):
+        return scripted(obs)
+
+    params = [None]
+    run_ids = [0]
 else:
-    policy, trainer, _ = ckpt.load_policy(args[0])
+    trainer, pp, norm, _ = ckpt.load_policy_params(args[0])
     env = trainer.env.unwrapped
     T = T or trainer.env.episode_length
     name = trainer.config.env
+    n_runs = 1 if ckpt.is_exported_policy(args[0]) else trainer.config.num_runs
+    sel = flags.get("--runs", "0")
+    try:
+        run_ids = list(range(n_runs)) if sel == "all" else [int(r) for r in sel.split(",")]
+    except ValueError:
+        sys.exit(f"--runs={sel}: 'all' or a comma list of run indices; {usage}")
+    if any(not 0 <= r < n_runs for r in run_ids):
+        sys.exit(f"--runs={sel}: {args[0]} holds {n_runs} run(s) (indices 0-{n_runs - 1})")
+    params = [(pp, norm)] + [ckpt.load_policy_params(args[0], r)[1:3] for r in run_ids[1:]]
+    if run_ids[0] != 0:
+        params[0] = ckpt.load_policy_params(args[0], run_ids[0])[1:3]
+
+    def policy(obs, params):
+        return trainer.networks.deterministic(params[0], params[1], obs)
+
+
 KEYS = {
     "inmoov": ("reward_distance",),
     "jaka": ("dist", "pressed", "contacts", "obstacle_dist", "clearance"),
@@ -66,44 +93,68 @@ if name not in KEYS:
 
 
 @jax.jit
-def roll(key):
+def roll(key, params):
     s0 = jax.vmap(env.reset)(jax.random.split(key, N))
 
     def f(s, _):
-        s = jax.vmap(env.step)(s, policy(s.obs))
+        s = jax.vmap(env.step)(s, policy(s.obs, params))
         return s, {"reward": s.reward, **{k: s.metrics[k] for k in KEYS[name]}}
 
     s, m = jax.lax.scan(f, s0, None, length=T)
     return m, s0, s
 
 
-m, first, last = jax.device_get(roll(jax.random.PRNGKey(seed)))  # metrics each [T, N]
-ds = np.asarray(-m["reward_distance"] if name == "inmoov" else m["dist"])
-what = "fingertip-tomato" if name == "inmoov" else "tool-button"
-ret = np.asarray(m["reward"]).sum(0)
-print(f"{name}: {N} episodes of {T} steps; episode return {ret.mean():.1f} ± {ret.std():.1f}")
-print(f"{what} distance after step 1: {ds[0].mean():.3f} ± {ds[0].std():.3f} m")
-print(f"{what} distance at the end:   {ds[-1].mean():.3f} ± {ds[-1].std():.3f} m")
-print(f"closest in episode: {ds.min(0).mean():.3f} m; within 0.1 m at the end: "
-      f"{(ds[-1] < 0.1).mean():.0%}")  # fmt: skip
+def summarise(m, first):
+    """Prints the task figures of one policy's episodes; returns the headline ones."""
+    ds = np.asarray(-m["reward_distance"] if name == "inmoov" else m["dist"])
+    what = "fingertip-tomato" if name == "inmoov" else "tool-button"
+    ret = np.asarray(m["reward"]).sum(0)
+    print(f"{name}: {N} episodes of {T} steps; episode return {ret.mean():.1f} ± {ret.std():.1f}")
+    print(f"{what} distance after step 1: {ds[0].mean():.3f} ± {ds[0].std():.3f} m")
+    print(f"{what} distance at the end:   {ds[-1].mean():.3f} ± {ds[-1].std():.3f} m")
+    print(f"closest in episode: {ds.min(0).mean():.3f} m; within 0.1 m / 0.05 m at the end: "
+          f"{(ds[-1] < 0.1).mean():.0%} / {(ds[-1] < 0.05).mean():.0%}")  # fmt: skip
+    out = {"return": ret.mean(), "end": ds[-1].mean(), "within_0.05": (ds[-1] < 0.05).mean(),
+           "within_0.1": (ds[-1] < 0.1).mean()}  # fmt: skip
+    if name == "jaka":
+        pressed, contacts = np.asarray(m["pressed"]), np.asarray(m["contacts"])
+        print(f"button pressed at some step: {(pressed.max(0) > 0).mean():.0%} of episodes; "
+              f"pressed at the end: {(pressed[-1] > 0).mean():.0%}; steps pressed: "
+              f"{pressed.mean():.0%}")  # fmt: skip
+        print(f"arm-obstacle contacts: {(contacts.max(0) > 0).mean():.0%} of episodes touched; "
+              f"{contacts.sum(0).mean():.1f} contact-steps per episode")  # fmt: skip
+        clear = np.asarray(m["clearance"]).min(0)  # closest any arm link came to the obstacle
+        print(f"closest arm-link clearance in episode: {clear.mean():.3f} ± {clear.std():.3f} m "
+              f"(median {np.median(clear):.3f} m)")  # fmt: skip
+        # does the obstacle start out moving towards the button (it then sweeps across it)?
+        button_x = np.asarray(first.info["button_pos"])[:, 0]
+        obstacle_x = np.asarray(first.pipeline_state.mocap_pos)[:, env._obst_mocap, 0]
+        toward = np.sign(button_x - obstacle_x) == np.asarray(first.info["obstacle_dir"])
+        hit = pressed.max(0) > 0
+        for label, sel in (("towards", toward), ("away from", ~toward)):
+            rate = f"{hit[sel].mean():.0%}" if sel.any() else "-"
+            print(f"obstacle moving {label} the button: {sel.sum()} episodes, pressed in {rate}")
+        out.update(pressed=(pressed.max(0) > 0).mean(), touched=(contacts.max(0) > 0).mean())
+        return out | {"toward": toward, "obstacle_x": obstacle_x, "hit": hit}
+    return out
+
+
+rows = []
+for r, prm in zip(run_ids, params, strict=True):
+    m, first, last = jax.device_get(roll(jax.random.PRNGKey(seed), prm))  # metrics [T, N]
+    if len(run_ids) > 1:
+        print(f"--- run {r}")
+    rows.append(summarise(m, first))
+if len(run_ids) > 1:
+    runs_tab = trainer.config
+    print(f"--- {len(run_ids)} runs, the same {N} episodes each (seed {seed})")
+    for r, row in zip(run_ids, rows, strict=True):
+        seed_r, ratio = runs_tab.run_seed(r), float(np.asarray(trainer.run_ratios())[r])
+        figs = " ".join(f"{k}={v:.3f}" for k, v in row.items() if np.ndim(v) == 0)
+        print(f"run {r} seed {seed_r} lfd_ratio {ratio:g}: {figs}")
 if name == "jaka":
-    pressed, contacts = np.asarray(m["pressed"]), np.asarray(m["contacts"])
-    print(f"button pressed at some step: {(pressed.max(0) > 0).mean():.0%} of episodes; "
-          f"pressed at the end: {(pressed[-1] > 0).mean():.0%}; steps pressed: "
-          f"{pressed.mean():.0%}")  # fmt: skip
-    print(f"arm-obstacle contacts: {(contacts.max(0) > 0).mean():.0%} of episodes touched; "
-          f"{contacts.sum(0).mean():.1f} contact-steps per episode")  # fmt: skip
-    clear = np.asarray(m["clearance"]).min(0)  # closest any arm link came to the obstacle
-    print(f"closest arm-link clearance in episode: {clear.mean():.3f} ± {clear.std():.3f} m "
-          f"(median {np.median(clear):.3f} m)")  # fmt: skip
-    # does the obstacle start out moving towards the button (it then sweeps across it)?
-    button_x = np.asarray(first.info["button_pos"])[:, 0]
-    obstacle_x = np.asarray(first.pipeline_state.mocap_pos)[:, env._obst_mocap, 0]
-    toward = np.sign(button_x - obstacle_x) == np.asarray(first.info["obstacle_dir"])
-    hit = pressed.max(0) > 0
-    for label, sel in (("towards", toward), ("away from", ~toward)):
-        rate = f"{hit[sel].mean():.0%}" if sel.any() else "-"
-        print(f"obstacle moving {label} the button: {sel.sum()} episodes, pressed in {rate}")
+    toward, obstacle_x, hit = rows[-1]["toward"], rows[-1]["obstacle_x"], rows[-1]["hit"]
+    ds = np.asarray(m["dist"])
 
 if name == "jaka" and per_episode:
     button = np.asarray(last.info["button_pos"])
