@@ -37,6 +37,10 @@ report $C/stage2/runs/swimmer-stage2 --out $C/stage2/swimmer
 # and eq. 5 as written (lfd=paper) on the same seeds; ant and humanoid 3 M steps beside PPO)
 report $C/fresh-seeds/runs $R/fresh-seeds/runs --out $C/fresh-seeds
 report $C/fresh-seeds/runs $R/fresh-seeds/runs --metric eval --out $C/fresh-seeds/eval
+# when to stop the calibrated guidance over 1 M steps (choosing seeds 0-4; 2-core CPU): stop_epoch
+# {62, 125, never} beside Table 1's PPO and eq. 5 runs of the same seeds
+report $C/stop/runs/swimmer-stop-s0 $R/table1/runs/swimmer-paper --out $C/stop/swimmer
+report $C/stop/runs/swimmer-stop-s0 $R/table1/runs/swimmer-paper --metric eval --out $C/stop/swimmer/eval
 # hopper with a fixed MJX solver budget (1 iteration x 4 line-search steps, Brax's ant/humanoid
 # setting) on fresh seeds 100-104: PPO and calibrated DemoPPO (2-core CPU)
 report $R/solver-budget/runs --out $R/solver-budget
