@@ -114,7 +114,7 @@ def test_results_notebook_draws_table1_from_the_committed_runs(tmp_path, monkeyp
     finally:
         plt.close("all")
     assert sorted(ns["curves"]) == ["ant", "hopper", "humanoid", "swimmer"]
-    # per env: the calibrated DemoPPO (+ eq. 5 on hopper and swimmer) x the four levels
-    assert len(ns["rows"]) == (4 + 2) * 4
+    # the calibrated DemoPPO in every env, eq. 5 on ant, hopper and swimmer; x the four levels
+    assert len(ns["rows"]) == (4 + 3) * 4
     assert (tmp_path / "results_out" / "table1.md").is_file()
     assert "IQM" in ns["tables"]["final"]
