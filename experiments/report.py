@@ -505,9 +505,9 @@ def compare(c: Curves, n_resamples: int, seed: int) -> list[Comparison]:
         ci[np.isnan(est[:, 2])] = math.nan
 
         def auc(i, j, demo_v=demo_v):
-            return np.trapezoid(demo_v[j].mean(0), c.steps) / np.trapezoid(
-                ppo_v[i].mean(0), c.steps
-            )
+            da = np.trapezoid(demo_v[j].mean(0), c.steps)
+            pa = np.trapezoid(ppo_v[i].mean(0), c.steps)
+            return da / pa if pa > 0 and da >= 0 else math.nan  # signed areas rank nothing
 
         a = _bootstrap((_idx(ppo_v), _idx(demo_v)), auc, n_resamples, seed)
         out.append(
@@ -698,7 +698,8 @@ def write_final(out: Path, groups: dict, curves: dict, comps: list[Comparison], 
         f"Final return: each seed's mean {opts.metric} return over the last 10 % of its logged "
         "epochs, then the mean over seeds with a 95 % bootstrap interval. AUC ratio: the area "
         "under DemoPPO's mean (smoothed) curve over PPO's, on the common step grid "
-        "(> 1: DemoPPO collects more return over the run).",
+        "(> 1: DemoPPO collects more return over the run; n/a where either area is negative, "
+        "e.g. distance penalties).",
         "",
         "| env | method | seeds | final return [95 % CI] | AUC ratio vs PPO [95 % CI] |",
         "|---|---|---|---|---|",

@@ -380,3 +380,14 @@ def test_run_bookkeeping_keys_may_differ(tmp_path):
     demo = write_run(tmp_path / "demo", {0.2: fast_curve}, extra={"compilation_cache_dir": "/x"})
     rp.report([str(ppo), str(demo)], tmp_path / "out", resamples=200, plots=False)
     assert {r["env"] for r in table(tmp_path / "out")} == {"hopper"}
+
+
+def test_auc_ratio_is_not_given_for_negative_returns(tmp_path):
+    # returns below 0 (a distance penalty): the area ratio of two negative areas ranks nothing
+    neg_ppo = write_run(tmp_path / "ppo", {0.0: lambda e: ppo_curve(e) - 1000.0})
+    neg_demo = write_run(tmp_path / "demo", {0.2: lambda e: fast_curve(e) - 1000.0})
+    res = rp.report([str(neg_ppo), str(neg_demo)], tmp_path / "out", resamples=200, plots=False)
+    assert "n/a where either area is negative" in res["final"]
+    with (tmp_path / "out" / "final.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["method"] != "PPO"]
+    assert rows and all(r["auc_ratio"] == "nan" for r in rows), rows
