@@ -149,7 +149,8 @@ if len(run_ids) > 1:
     runs_tab = trainer.config
     print(f"--- {len(run_ids)} runs, the same {N} episodes each (seed {seed})")
     for r, row in zip(run_ids, rows, strict=True):
-        seed_r, ratio = runs_tab.run_seed(r), float(np.asarray(trainer.run_ratios())[r])
+        ratio = float(np.tile(runs_tab.ratios, runs_tab.seeds)[r])  # runs: seed-major
+        seed_r = runs_tab.run_seed(r)
         figs = " ".join(f"{k}={v:.3f}" for k, v in row.items() if np.ndim(v) == 0)
         print(f"run {r} seed {seed_r} lfd_ratio {ratio:g}: {figs}")
 if name == "jaka":
