@@ -64,11 +64,12 @@ if args[0].startswith("scripted:"):
     params = [None]
     run_ids = [0]
 else:
-    trainer, pp, norm, _ = ckpt.load_policy_params(args[0])
+    trainer, pp, norm, info = ckpt.load_policy_params(args[0])
     env = trainer.env.unwrapped
     T = T or trainer.env.episode_length
     name = trainer.config.env
-    n_runs = 1 if ckpt.is_exported_policy(args[0]) else trainer.config.num_runs
+    saved = None if ckpt.is_exported_policy(args[0]) else ckpt.read_config(args[0])
+    n_runs = 1 if saved is None else saved.num_runs
     sel = flags.get("--runs", "0")
     try:
         run_ids = list(range(n_runs)) if sel == "all" else [int(r) for r in sel.split(",")]
@@ -76,9 +77,11 @@ else:
         sys.exit(f"--runs={sel}: 'all' or a comma list of run indices; {usage}")
     if any(not 0 <= r < n_runs for r in run_ids):
         sys.exit(f"--runs={sel}: {args[0]} holds {n_runs} run(s) (indices 0-{n_runs - 1})")
-    params = [(pp, norm)] + [ckpt.load_policy_params(args[0], r)[1:3] for r in run_ids[1:]]
-    if run_ids[0] != 0:
-        params[0] = ckpt.load_policy_params(args[0], run_ids[0])[1:3]
+    if saved is None:
+        params = [(pp, norm)]
+    else:  # every run's networks from the one restored batched state
+        batched = (info["state"].policy_params, info["state"].normalizer)
+        params = [jax.tree.map(lambda x, r=r: x[r], batched) for r in run_ids]
 
     def policy(obs, params):
         return trainer.networks.deterministic(params[0], params[1], obs)
@@ -146,13 +149,12 @@ for r, prm in zip(run_ids, params, strict=True):
         print(f"--- run {r}")
     rows.append(summarise(m, first))
 if len(run_ids) > 1:
-    runs_tab = trainer.config
+    # labels from the saved config (the loaded trainer's has every LfD ratio set to 0)
     print(f"--- {len(run_ids)} runs, the same {N} episodes each (seed {seed})")
     for r, row in zip(run_ids, rows, strict=True):
-        ratio = float(np.tile(runs_tab.ratios, runs_tab.seeds)[r])  # runs: seed-major
-        seed_r = runs_tab.run_seed(r)
+        values = " ".join(f"{k}={v}" for k, v in saved.run_values(r).items())
         figs = " ".join(f"{k}={v:.3f}" for k, v in row.items() if np.ndim(v) == 0)
-        print(f"run {r} seed {seed_r} lfd_ratio {ratio:g}: {figs}")
+        print(f"run {r} seed {saved.run_seed(r)} {values}: {figs}")
 if name == "jaka":
     toward, obstacle_x, hit = rows[-1]["toward"], rows[-1]["obstacle_x"], rows[-1]["hit"]
     ds = np.asarray(m["dist"])
