@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from demoppo_jax import checkpoint as ckpt
-from envs.jaka.press_button import _contact
+from demoppo_jax.envs.jaka.press_button import _contact
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 flags = dict((a.split("=", 1) + [""])[:2] for a in sys.argv[1:] if a.startswith("--"))

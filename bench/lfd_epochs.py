@@ -13,9 +13,9 @@ import time
 
 import jax
 
+from demoppo_jax.experiments import schema
+from demoppo_jax.experiments.common import load_demo_frames, run_compose_app, set_precision
 from demoppo_jax.train import make_env, make_train
-from experiments import schema
-from experiments.common import load_demo_frames, run_compose_app, set_precision
 
 KEYS = ("train/policy_loss", "train/value_loss", "lfd/loss", "lfd/dp_logprob", "lfd/dp_advantage",
         "lfd/selected_frac", "train/approx_kl", "train/log_std_mean", "health/finite_params",

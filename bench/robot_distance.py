@@ -49,7 +49,7 @@ if N < 1 or (T is not None and T < 1):
     sys.exit(f"episodes and --steps must be >= 1; {usage}")
 per_episode = "--per-episode" in flags
 if args[0].startswith("scripted:"):
-    import envs
+    from demoppo_jax import envs
 
     name = args[0].split(":", 1)[1]
     if name not in envs.names() or envs.spec(name).scripted_expert is None:

@@ -207,7 +207,7 @@ def run_interleaved(jobs: list[Job], repeats: int) -> None:
 
 def resolve_env(name: str, overrides: dict | None = None):
     """Returns (registered env or None, note). Imports ``envs.<name>`` for robot packages."""
-    import envs
+    from demoppo_jax import envs
 
     if name not in envs.names():
         try:
@@ -227,7 +227,7 @@ def resolve_env(name: str, overrides: dict | None = None):
 
 
 def _scan_steps(step_fn, action_shape: tuple[int, ...], length: int):
-    from envs.wrappers import strong
+    from demoppo_jax.envs.wrappers import strong
 
     def run(state, key):
         def body(s, k):
@@ -252,8 +252,8 @@ RAW_MODES = {
 
 
 def prepare_raw(env, name: str, shape: Shape, repeats: int, mode: str, episode_length: int):
-    import envs
-    from envs.wrappers import strong
+    from demoppo_jax import envs
+    from demoppo_jax.envs.wrappers import strong
 
     n, t, a = shape.num_envs, shape.raw_unroll, env.action_size
     keys = jax.random.split(jax.random.PRNGKey(0), n)

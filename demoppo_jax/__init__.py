@@ -1,6 +1,17 @@
 """demoppo-jax: end-to-end jitted PPO guided by K-means-selected expert demonstrations."""
 
+import os as _os
+
 __version__ = "0.1.0"
+
+# A wheel installs the checkout's envs/ and experiments/ as demoppo_jax.envs and
+# demoppo_jax.experiments (pyproject.toml). Run from a checkout on PYTHONPATH alone, they sit
+# beside this package: make them importable by the same names.
+_ROOT = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+if not _os.path.isdir(_os.path.join(__path__[0], "envs")) and _os.path.isfile(
+    _os.path.join(_ROOT, "envs", "__init__.py")
+):
+    __path__.append(_ROOT)
 
 
 def _import_mjx_quietly() -> None:

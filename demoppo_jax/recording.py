@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from envs.wrappers import strong, where_batch
+from demoppo_jax.envs.wrappers import strong, where_batch
 
 __all__ = ["record_episodes"]
 

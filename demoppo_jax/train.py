@@ -21,8 +21,8 @@ from brax.training.acme import running_statistics
 from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-import envs as envs_registry
 from demoppo_jax import acting, guidance, losses
+from demoppo_jax import envs as envs_registry
 from demoppo_jax.config import CATEGORICAL, TrainConfig
 from demoppo_jax.gae import compute_gae, td_error
 from demoppo_jax.guidance.base import (

@@ -7,7 +7,7 @@ from typing import Any
 
 from brax import envs as brax_envs
 
-from envs.registry import register
+from demoppo_jax.envs.registry import register
 
 
 def _brax_defaults(name: str) -> dict[str, Any]:

@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 from brax.envs.base import Env, State
 
-from envs.registry import register
+from demoppo_jax.envs.registry import register
 
 
 class ProbeValue(Env):

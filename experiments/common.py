@@ -116,7 +116,7 @@ def hydra_error_line(e: Exception) -> str:
         return f"{msg}; valid: {', '.join(options)}"
     key = next((ln for ln in lines if ln.startswith("Key '") and " not in '" in ln), None)
     if key:  # an unknown key of a structured group: name the group's keys
-        from experiments import schema
+        from demoppo_jax.experiments import schema
 
         name = key.split(" not in '")[1].rstrip("'")
         node = getattr(schema, name, None)
@@ -247,7 +247,7 @@ def load_demo_frames(config: TrainConfig, env, info: dict | None = None):
 
     path = Path(config.lfd.demos) if config.lfd.demos else demos_lib.default_path(config.env)
     if not path.exists() and not config.lfd.demos:
-        from experiments.make_demos import record_from_shipped, shipped_expert
+        from demoppo_jax.experiments.make_demos import record_from_shipped, shipped_expert
 
         expert = shipped_expert(config.env)
         if expert is not None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from experiments.common import UserError, run_compose_app, set_precision
+from demoppo_jax.experiments.common import UserError, run_compose_app, set_precision
 
 
 def _mj_model(env):
@@ -25,7 +25,7 @@ def render_episode(env, policy, key, steps: int, path: Path, width: int, height:
     import mediapy
     import mujoco
 
-    from envs import rendering
+    from demoppo_jax.envs import rendering
 
     reset, step = jax.jit(env.reset), jax.jit(env.step)
     state = reset(key)

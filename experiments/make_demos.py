@@ -26,8 +26,8 @@ from pathlib import Path
 from hydra import compose
 from omegaconf import DictConfig, OmegaConf
 
-from experiments import schema
-from experiments.common import UserError, run_compose_app, set_precision
+from demoppo_jax.experiments import schema
+from demoppo_jax.experiments.common import UserError, run_compose_app, set_precision
 
 # Mean return under which the expert is reported as weak (published SAC/PPO results on the
 # Gym/Brax versions of these bodies reach well above these; the robots have no reference).
@@ -35,7 +35,7 @@ MIN_RETURN = {"hopper": 2500.0, "ant": 3000.0, "humanoid": 5000.0, "swimmer": 80
 
 
 def _train_ppo_expert(cfg: DictConfig, expert_dir: Path) -> Path:
-    from experiments.run import train
+    from demoppo_jax.experiments.run import train
 
     extra = list(cfg.expert.ppo_overrides)
     preset = [] if any(o.startswith("preset=") for o in extra) else ["preset=massive"]
@@ -117,7 +117,7 @@ def _train_sac_expert(cfg: DictConfig, env, expert_dir: Path) -> None:
     }
     (expert_dir / "expert.json").write_text(json.dumps(meta, indent=2))
     if curve:
-        from experiments.logger import Curve, plot_curves
+        from demoppo_jax.experiments.logger import Curve, plot_curves
 
         x, y = zip(*curve)
         path = expert_dir / "learning_curve.png"
@@ -141,8 +141,7 @@ def _sac_policy(expert_dir: Path, env):
 def make_demos(cfg: DictConfig) -> Path:
     import jax
 
-    import envs
-    from demoppo_jax import demos, recording
+    from demoppo_jax import demos, envs, recording
 
     set_precision("highest")
     name = cfg.env.name

@@ -23,8 +23,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from demoppo_jax import checkpoint as ckpt
 from demoppo_jax.config import flatten
-from experiments import schema
-from experiments.common import (
+from demoppo_jax.experiments import schema
+from demoppo_jax.experiments.common import (
     UserError,
     fail,
     load_demo_frames,
@@ -214,7 +214,7 @@ class RunSession:
 
     def build_config(self) -> None:
         """The validated TrainConfig and its env."""
-        import envs
+        from demoppo_jax import envs
         from demoppo_jax.config import ConfigError
         from demoppo_jax.train import make_env
 
@@ -336,7 +336,7 @@ class RunSession:
 
     def open_outputs(self) -> None:
         """Metrics logger, checkpointer and (logging.progress) the progress bar."""
-        from experiments.logger import RunLogger
+        from demoppo_jax.experiments.logger import RunLogger
 
         cfg, config = self.cfg, self.config
         runs = range(config.num_runs)

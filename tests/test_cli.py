@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from experiments import run as run_cli
-from experiments.common import UserError
+from demoppo_jax.experiments import run as run_cli
+from demoppo_jax.experiments.common import UserError
 
 CONF = str((Path(run_cli.__file__).parent / "conf").absolute())
 BASE = ["env=probe_reach", "preset=tiny", "logging.progress=false", "logging.tensorboard=false",
@@ -337,7 +337,7 @@ def test_init_from_missing_path_fails_before_writing(tmp_path):
 def test_added_keys_only_inside_free_form_dicts():
     """``+key=v`` adds keys to free-form dicts (env.overrides, several at once); elsewhere a key
     the config lacks is refused, not added unread."""
-    from experiments.common import _check_added_keys
+    from demoppo_jax.experiments.common import _check_added_keys
 
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         _check_added_keys("config", ["env=hopper", "+env.overrides.solver_iterations=1",

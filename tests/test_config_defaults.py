@@ -12,7 +12,7 @@ import yaml
 from omegaconf import OmegaConf
 
 from demoppo_jax.config import LfDConfig, PPOConfig, TrainConfig
-from experiments import schema
+from demoppo_jax.experiments import schema
 
 CONF = Path(schema.__file__).parent / "conf"
 DEFAULTS = OmegaConf.to_container(OmegaConf.structured(schema.RunSchema))

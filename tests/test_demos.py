@@ -14,11 +14,10 @@ import numpy as np
 import pytest
 from brax.envs.base import Env, State
 
-import envs
-from demoppo_jax import demos
+from demoppo_jax import demos, envs
 from demoppo_jax.demos import ARRAY_KEYS, META_KEY, DemoDatasetError
+from demoppo_jax.experiments import inspect_demos
 from demoppo_jax.recording import record_episodes
-from experiments import inspect_demos
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -581,7 +580,7 @@ def test_shipped_jaka_policies_load(name):
 
 def test_shipped_hopper_sac_expert_and_dataset():
     # demos/hopper/expert_sac/ (Brax SAC params) re-records the shipped demos/hopper/expert.npz
-    from experiments.make_demos import _sac_policy
+    from demoppo_jax.experiments.make_demos import _sac_policy
 
     root = Path(__file__).parents[1] / "demos" / "hopper"
     env = envs.make("hopper")

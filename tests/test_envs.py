@@ -11,10 +11,10 @@ import mujoco
 import numpy as np
 import pytest
 
-import envs
-from envs.inmoov import InMoovReach
-from envs.jaka import JakaPressButton
-from envs.swimmer import Swimmer
+from demoppo_jax import envs
+from demoppo_jax.envs.inmoov import InMoovReach
+from demoppo_jax.envs.jaka import JakaPressButton
+from demoppo_jax.envs.swimmer import Swimmer
 
 NUM_ENVS, LENGTH, STEPS = 2, 3, 5
 
@@ -134,7 +134,7 @@ def test_wrapper_state_keys_are_the_checkpoint_format():
 
 def test_strong_and_where_batch():
     """strong drops weak types only; where_batch picks whole rows by a [B] mask."""
-    from envs.wrappers import strong, where_batch
+    from demoppo_jax.envs.wrappers import strong, where_batch
 
     weak = jnp.asarray(2.0)  # from a Python scalar: weakly typed
     assert weak.weak_type
@@ -169,7 +169,7 @@ def test_rendering_states():
     import mujoco
     from mujoco import mjx
 
-    from envs import rendering
+    from demoppo_jax.envs import rendering
 
     m = mujoco.MjModel.from_xml_string(_RENDER_XML)
     d = rendering.posed(m, [0.3], {"ball": (1.0, 2.0, 3.0)})  # only the first joint set
@@ -194,7 +194,7 @@ def test_rendering_frames():
     """One frame per MjData, of the renderer's size; needs MUJOCO_GL=egl/osmesa headless."""
     import mujoco
 
-    from envs import rendering
+    from demoppo_jax.envs import rendering
 
     m = mujoco.MjModel.from_xml_string(_RENDER_XML)
     datas = [rendering.posed(m), rendering.posed(m, [0.5, 0.5])]

@@ -158,7 +158,7 @@ def test_cli_run_of_each_method(method, tmp_path):
 
     from demoppo_jax import checkpoint as ckpt
     from demoppo_jax import demos as demos_lib
-    from experiments import run as run_cli
+    from demoppo_jax.experiments import run as run_cli
 
     rng = np.random.default_rng(0)
     obs = rng.uniform(-0.8, 0.8, (128, 2)).astype(np.float32)

@@ -14,10 +14,10 @@ import mujoco
 import numpy as np
 import pytest
 
-import envs.inmoov
-from envs.inmoov import constants as C
-from envs.inmoov.reach import InMoovReach
-from envs.registry import default_config, make, names
+from demoppo_jax import envs
+from demoppo_jax.envs.inmoov import constants as C
+from demoppo_jax.envs.inmoov.reach import InMoovReach
+from demoppo_jax.envs.registry import default_config, make, names
 
 B = 6  # batch size of the shared compiled functions
 

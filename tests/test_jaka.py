@@ -17,9 +17,9 @@ import pytest
 from mujoco import mjx
 from mujoco.mjx._src import collision_driver
 
-import envs.jaka as jaka
-from envs import registry
-from envs.jaka import constants as C
+import demoppo_jax.envs.jaka as jaka
+from demoppo_jax.envs import registry
+from demoppo_jax.envs.jaka import constants as C
 
 B = 4  # batch size of every jitted call (one compile each)
 FK_TOL = 0.003  # m

@@ -9,7 +9,7 @@ import pytest
 
 from demoppo_jax import checkpoint as ckpt
 from demoppo_jax import demos
-from experiments import make_demos
+from demoppo_jax.experiments import make_demos
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
@@ -113,7 +113,7 @@ def test_plot_curves_figure_size_and_legend(tmp_path, monkeypatch):
     from matplotlib.axes import Axes
     from PIL import Image
 
-    from experiments.logger import Curve, plot_curves
+    from demoppo_jax.experiments.logger import Curve, plot_curves
 
     legends = []
     monkeypatch.setattr(Axes, "legend", lambda self, *a, **k: legends.append(k))

@@ -36,17 +36,17 @@ from hydra import compose, initialize_config_dir
 from jax.experimental.compilation_cache import compilation_cache as cc
 from omegaconf import OmegaConf
 
-import envs
 from demoppo_jax import checkpoint as ckpt
 from demoppo_jax import demos as demos_lib
+from demoppo_jax import envs
 from demoppo_jax.config import ConfigError, LfDConfig, PPOConfig, TrainConfig
+from demoppo_jax.envs.probe import ProbeReach
+from demoppo_jax.experiments import run as run_cli
+from demoppo_jax.experiments import schema
+from demoppo_jax.experiments.common import UserError, set_precision
 from demoppo_jax.guidance import DemoFrames
 from demoppo_jax.loop import HEALTH_KEYS, NonFiniteError, first_nonfinite
 from demoppo_jax.train import make_train
-from envs.probe import ProbeReach
-from experiments import run as run_cli
-from experiments import schema
-from experiments.common import UserError, set_precision
 
 REPO = Path(run_cli.__file__).parents[1]
 CONF = str((Path(run_cli.__file__).parent / "conf").absolute())
@@ -1013,8 +1013,8 @@ def test_exported_policy_matches_run_and_bad_files_are_named(base_run, tmp_path)
 
 
 def test_evaluate_takes_a_run_dir_or_an_exported_policy(base_run, tmp_path, capsys):
-    from experiments import evaluate as ev
-    from experiments.common import run_compose_app
+    from demoppo_jax.experiments import evaluate as ev
+    from demoppo_jax.experiments.common import run_compose_app
 
     exp = ckpt.export_policy(base_run, tmp_path / "policy")
     outs = [run_compose_app("evaluate", ev.evaluate, [f"checkpoint={p}", "episodes=3"])

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from experiments import report as rp
+from demoppo_jax.experiments import report as rp
 
 EPOCHS = 200
 SPE = 1000  # env steps per epoch
@@ -353,7 +353,7 @@ def test_run_learning_curve_groups_runs_by_method(tmp_path, monkeypatch):
     PPO copies of a sweep (ratio 0 beside swept LfD values) are one method, each seed once."""
     from matplotlib.axes import Axes
 
-    from experiments.logger import RunLogger
+    from demoppo_jax.experiments.logger import RunLogger
 
     vals = [{"lfd.coef": c} for c in (0.1, 0.1, 1.0, 1.0)] * 2
     ratios = [0.0] * 4 + [0.2] * 4

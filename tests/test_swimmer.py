@@ -45,11 +45,10 @@ import mujoco
 import numpy as np
 import pytest
 
-import envs  # noqa: F401  (registers the other envs; swimmer is imported explicitly below)
-import envs.swimmer
-from envs import registry
-from envs.swimmer import Swimmer, load_mj_model
-from envs.swimmer.swimmer import METRIC_KEYS
+from demoppo_jax import envs  # noqa: F401  (registers the other envs; swimmer is imported explicitly below)
+from demoppo_jax.envs import registry
+from demoppo_jax.envs.swimmer import Swimmer, load_mj_model
+from demoppo_jax.envs.swimmer.swimmer import METRIC_KEYS
 
 N_STEPS = 200
 PERIOD = 30  # env steps per gait cycle (1.2 s)
@@ -152,7 +151,7 @@ def results():
 
 
 def test_registry_and_config():
-    importlib.import_module("envs.swimmer")  # a second import must not re-register
+    importlib.import_module("demoppo_jax.envs.swimmer")  # a second import must not re-register
     assert "swimmer" in envs.registry.names()
     cfg = envs.registry.default_config("swimmer")
     assert cfg["episode_length"] == 1000

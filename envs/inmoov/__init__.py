@@ -2,15 +2,15 @@
 
 Importing this package registers ``inmoov`` (reach the tomato with the right index fingertip)::
 
-    import envs.inmoov
-    from envs.registry import make
+    import demoppo_jax.envs.inmoov
+    from demoppo_jax.envs.registry import make
     env = make("inmoov", episode_length=1000)
 
 See ``envs/inmoov/reach.py`` for the task and ``envs/inmoov/xmls/inmoov.xml`` for the model.
 """
 
-from envs.inmoov.reach import InMoovReach, default_config
-from envs.registry import register
+from demoppo_jax.envs.inmoov.reach import InMoovReach, default_config
+from demoppo_jax.envs.registry import register
 
 
 def factory(**cfg) -> InMoovReach:

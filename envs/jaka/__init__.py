@@ -4,15 +4,15 @@
 ``envs.jaka.default_config()`` lists every tunable with a comment.
 """
 
-from envs.jaka.press_button import (
+from demoppo_jax.envs.jaka.press_button import (
     JakaPressButton,
     default_config,
     factory,
     reward_terms,
     segment_distance,
 )
-from envs.jaka.scripted import make_policy as scripted_policy
-from envs.registry import register
+from demoppo_jax.envs.jaka.scripted import make_policy as scripted_policy
+from demoppo_jax.envs.registry import register
 
 register(
     "jaka",

@@ -13,8 +13,8 @@ import sys
 import mujoco
 import numpy as np
 
-from envs import rendering
-from envs.jaka import constants as C
+from demoppo_jax.envs import rendering
+from demoppo_jax.envs.jaka import constants as C
 
 # tool tip 0.1 m above a button at (0.1, 0.45), pointing down (IK on this model)
 REACH_QPOS = (1.1, 0.4905, -1.1366, -0.9247, -1.5708, 0.1419)

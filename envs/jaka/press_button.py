@@ -55,8 +55,8 @@ import numpy as np
 from brax.envs.base import Env, State
 from mujoco import mjx
 
-from envs import registry, rendering
-from envs.jaka import constants as C
+from demoppo_jax.envs import registry, rendering
+from demoppo_jax.envs.jaka import constants as C
 
 _F32 = jnp.float32
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from envs.registry import register
-from envs.swimmer.swimmer import XML_PATH, Swimmer, default_config, load_mj_model
+from demoppo_jax.envs.registry import register
+from demoppo_jax.envs.swimmer.swimmer import XML_PATH, Swimmer, default_config, load_mj_model
 
 
 def factory(**cfg: Any) -> Swimmer:

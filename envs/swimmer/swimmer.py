@@ -37,7 +37,7 @@ from brax import base
 from brax.envs.base import PipelineEnv, State
 from brax.io import mjcf
 
-from envs import registry
+from demoppo_jax.envs import registry
 
 XML_PATH = pathlib.Path(__file__).resolve().parent / "xmls" / "swimmer.xml"
 

@@ -41,6 +41,8 @@ report $C/fresh-seeds/runs $R/fresh-seeds/runs --metric eval --out $C/fresh-seed
 # {62, 125, never} beside Table 1's PPO and eq. 5 runs of the same seeds
 report $C/stop/runs/swimmer-stop-s0 $R/table1/runs/swimmer-paper --out $C/stop/swimmer
 report $C/stop/runs/swimmer-stop-s0 $R/table1/runs/swimmer-paper --metric eval --out $C/stop/swimmer/eval
+report $C/stop/runs/hopper-stop-s0 $R/table1/runs/hopper-paper --out $C/stop/hopper
+report $C/stop/runs/hopper-stop-s0 $R/table1/runs/hopper-paper --metric eval --out $C/stop/hopper/eval
 # Fig. 5, InMoov: PPO vs calibrated DemoPPO, seeds 100-104, demonstrations from a PPO expert (CPU)
 report $R/fig5/runs --out $R/fig5/inmoov
 report $R/fig5/runs --metric eval --out $R/fig5/inmoov/eval
