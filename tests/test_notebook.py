@@ -1,4 +1,4 @@
-"""Runs the notebooks (``quickstart.ipynb``, ``04_results.ipynb``) top to bottom, as a reader would.
+"""Runs the notebooks (``01_quickstart``, ``04_results``, ``05_library``) top to bottom.
 
 No nbformat / nbclient: the .ipynb JSON is parsed with ``json`` and every code cell is
 ``exec``'d in order in one shared namespace (shell / magic lines starting with ``!`` or ``%``
@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-NOTEBOOK = ROOT / "notebooks" / "quickstart.ipynb"
+NOTEBOOK = ROOT / "notebooks" / "05_library.ipynb"
 RESULTS_NOTEBOOK = ROOT / "notebooks" / "04_results.ipynb"
+QUICKSTART_01 = ROOT / "notebooks" / "01_quickstart.ipynb"
 
 
 def _load(path: Path = NOTEBOOK) -> dict:
@@ -118,3 +119,30 @@ def test_results_notebook_draws_table1_from_the_committed_runs(tmp_path, monkeyp
     assert len(ns["rows"]) == (4 + 3) * 4
     assert (tmp_path / "results_out" / "table1.md").is_file()
     assert "IQM" in ns["tables"]["final"]
+
+
+@pytest.mark.timeout(400, method="thread")
+def test_quickstart_01_trains_ppo_and_demoppo_on_hopper(tmp_path, monkeypatch):
+    nb = _load(QUICKSTART_01)
+    _check_valid_and_clean(nb, QUICKSTART_01.name)
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("DEMOPPO_REPO", str(ROOT))
+    monkeypatch.setenv("DEMOPPO_SMOKE", "1")  # 2 epochs of the paper preset, 1 seed
+    ns: dict = {"__name__": "__main__"}
+    try:
+        for i, src in enumerate(_code_cells(nb)):
+            exec(compile(src, f"{QUICKSTART_01.name}[code cell {i}]", "exec"), ns)
+    finally:
+        plt.close("all")
+    cfg = ns["config"]
+    assert cfg.env == "hopper" and cfg.ratios == (0.0, 0.4) and cfg.num_runs == 2
+    assert ns["dataset"].num_episodes == 40 and ns["expert_return"] > 2500  # the shipped SAC demos
+    assert ns["train_return"].shape == (2, cfg.num_epochs)
+    assert ns["eval_return"].shape == (cfg.num_epochs // cfg.epochs_per_chunk, 2)
+    assert np.all(np.isfinite(ns["eval_return"]))
+    assert sorted(ns["final"]) == ["DemoPPO (ratio 0.4)", "PPO"]
+    frame = ns["frame"]  # None where no OpenGL context can be made
+    assert frame is None or (frame.shape == (240, 320, 3) and frame.std() > 0)

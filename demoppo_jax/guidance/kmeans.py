@@ -19,6 +19,7 @@ from demoppo_jax.config import ADVANTAGES
 from demoppo_jax.gae import td_error
 from demoppo_jax.guidance.base import (
     AuxBatch,
+    DemoFrames,
     EpochContext,
     Guidance,
     active_rows,
@@ -122,6 +123,65 @@ def _threshold(cfg, own_dist: jax.Array, hp: dict | None) -> jax.Array:
     return jnp.asarray(h, jnp.float32)
 
 
+@struct.dataclass
+class Selection:
+    """One epoch's D_p selection (``select_dp``): what K-means saw, its fits, H, the sampled
+    demo frames, their distances and the D_p mask. Arrays over frames have ``capacity`` rows."""
+
+    obs_points: jax.Array  # [m, obs_size] E's normalised observations K-means clustered
+    act_points: jax.Array  # [m, action_size] E's actions K-means clustered
+    obs_kmeans: KMeansResult  # over obs_points
+    act_kmeans: KMeansResult  # over act_points
+    obs_threshold: jax.Array  # [] H for observation distances
+    act_threshold: jax.Array  # [] H for action distances
+    frames: DemoFrames  # [capacity] sampled demo frames (raw observations)
+    dist_obs: jax.Array  # [capacity] normalised obs -> nearest observation centroid
+    dist_act: jax.Array  # [capacity] action -> nearest action centroid
+    active: jax.Array  # [capacity] 1.0 for the first floor(ratio * |E|) rows
+    n_active: jax.Array  # [] their number
+    mask: jax.Array  # [capacity] 1.0 = in D_p: active and within H on both distances
+    num_points: int = struct.field(pytree_node=False)  # m, the points K-means saw (static)
+
+
+def select_dp(cfg, normalize, key: jax.Array, e_obs: jax.Array, e_action: jax.Array,
+              demos: DemoFrames, ratio, capacity: int, hp: dict | None = None):  # fmt: skip
+    """The paper's D_p selection on one batch E, a ``Selection`` (``KMeansGuidance.batch``
+    calls this).
+
+    K-means over (a subsample of at most ``lfd.kmeans_max_points`` of) E's observations,
+    normalised by ``normalize`` (obs -> normalised obs), and separately over its actions; H is
+    ``lfd.threshold`` (the q-quantile of E's own nearest-centroid distances in quantile mode);
+    ``capacity`` demo frames are sampled (never the held-out ones) and a frame is in D_p when
+    it is active (among the first floor(ratio * |E|)) and both its distances are within H.
+    ``cfg`` is an ``LfDConfig``; ``hp``: traced settings (``knob``), e.g. ``{"lfd.threshold": q}``.
+    """
+    k_sub, k_obs, k_act, k_demo = jax.random.split(key, 4)
+    n = e_obs.shape[0]
+    # SUBSAMPLE E FOR K-MEANS
+    m = min(n, cfg.kmeans_max_points)
+    if m < n:
+        idx = jax.random.choice(k_sub, n, (m,), replace=False)
+        x_obs, x_act = e_obs[idx], e_action[idx]
+    else:
+        x_obs, x_act = e_obs, e_action
+    x_obs = normalize(x_obs)
+    k_a = cfg.num_action_clusters or cfg.num_clusters
+    # K-MEANS OVER OBSERVATIONS AND, SEPARATELY, ACTIONS
+    ko = kmeans(k_obs, x_obs, cfg.num_clusters, cfg.kmeans_iters, cfg.kmeans_tol,
+                cfg.kmeans_init)  # fmt: skip
+    ka = kmeans(k_act, x_act, k_a, cfg.kmeans_iters, cfg.kmeans_tol, cfg.kmeans_init)
+    h_obs = _threshold(cfg, nearest_distance(x_obs, ko.centroids), hp)
+    h_act = _threshold(cfg, nearest_distance(x_act, ka.centroids), hp)
+    # SAMPLE DEMO FRAMES (NOT THE HELD-OUT ONES) AND SELECT D_p
+    d = sample_frames(k_demo, cfg, demos, capacity)
+    active, n_active = active_rows(ratio, n, capacity)
+    dist_obs = nearest_distance(normalize(d.obs), ko.centroids)
+    dist_act = nearest_distance(d.action, ka.centroids)
+    mask = active * ((dist_obs <= h_obs) & (dist_act <= h_act)).astype(jnp.float32)
+    return Selection(x_obs, x_act, ko, ka, h_obs, h_act, d, dist_obs, dist_act, active, n_active,
+                     mask, m)  # fmt: skip
+
+
 class KMeansGuidance(Guidance):
     """``lfd.method=kmeans``: the paper's D_p selection, rows weighted by their advantage."""
 
@@ -133,29 +193,10 @@ class KMeansGuidance(Guidance):
         would mix a multi-step estimator into a one-step one and flip the sign while the critic
         is still untrained)."""
         cfg, net, hp, cap = self.cfg, self.networks, ctx.hparams, self.capacity
-        k_sub, k_obs, k_act, k_demo = jax.random.split(ctx.key, 4)
-        n = ctx.e_obs.shape[0]
-        # SUBSAMPLE E FOR K-MEANS
-        m = min(n, cfg.kmeans_max_points)
-        if m < n:
-            idx = jax.random.choice(k_sub, n, (m,), replace=False)
-            x_obs, x_act = ctx.e_obs[idx], ctx.e_action[idx]
-        else:
-            x_obs, x_act = ctx.e_obs, ctx.e_action
-        x_obs = net.normalize(ctx.normalizer, x_obs)
-        k_a = cfg.num_action_clusters or cfg.num_clusters
-        # K-MEANS OVER OBSERVATIONS AND, SEPARATELY, ACTIONS
-        ko = kmeans(k_obs, x_obs, cfg.num_clusters, cfg.kmeans_iters, cfg.kmeans_tol,
-                    cfg.kmeans_init)  # fmt: skip
-        ka = kmeans(k_act, x_act, k_a, cfg.kmeans_iters, cfg.kmeans_tol, cfg.kmeans_init)
-        h_obs = _threshold(cfg, nearest_distance(x_obs, ko.centroids), hp)
-        h_act = _threshold(cfg, nearest_distance(x_act, ka.centroids), hp)
-        # SAMPLE DEMO FRAMES (NOT THE HELD-OUT ONES) AND SELECT D_p
-        d = sample_frames(k_demo, cfg, ctx.demos, cap)
-        active, n_active = active_rows(ctx.ratio, n, cap)
-        dist_obs = nearest_distance(net.normalize(ctx.normalizer, d.obs), ko.centroids)
-        dist_act = nearest_distance(d.action, ka.centroids)
-        mask = active * ((dist_obs <= h_obs) & (dist_act <= h_act)).astype(jnp.float32)
+        sel = select_dp(cfg, lambda x: net.normalize(ctx.normalizer, x), ctx.key, ctx.e_obs,
+                        ctx.e_action, ctx.demos, ctx.ratio, cap, hp)  # fmt: skip
+        d, mask, m = sel.frames, sel.mask, sel.num_points
+        ko, ka, h_obs, h_act = sel.obs_kmeans, sel.act_kmeans, sel.obs_threshold, sel.act_threshold
         # ADVANTAGES OF D_p FRAMES
         mode = knob(cfg, hp, "lfd.advantage")
         adv = {"constant": jnp.full((cap,), knob(cfg, hp, "lfd.advantage_constant"), jnp.float32)}
@@ -169,9 +210,9 @@ class KMeansGuidance(Guidance):
         n_sel = jnp.sum(mask)
         metrics = {
             "lfd/ratio": ctx.ratio,
-            "lfd/sampled": jnp.sum(active),
+            "lfd/sampled": jnp.sum(sel.active),
             "lfd/selected": n_sel,
-            "lfd/selected_frac": n_sel / jnp.maximum(n_active, 1.0),
+            "lfd/selected_frac": n_sel / jnp.maximum(sel.n_active, 1.0),
             "lfd/obs_inertia": ko.inertia / m,
             "lfd/act_inertia": ka.inertia / m,
             "lfd/obs_kmeans_iters": ko.iterations.astype(jnp.float32),
