@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import inspect
 from typing import Any
 
+import jax
 from brax import envs as brax_envs
 
 from demoppo_jax.envs.registry import register
@@ -22,6 +24,21 @@ def _brax_defaults(name: str) -> dict[str, Any]:
     return cfg
 
 
+@functools.cache
+def _fast_class(cls: type) -> type:
+    """``cls`` whose ``observation_size`` comes from an abstract trace of ``reset`` (under a
+    second), not Brax's un-jitted MJX reset (tens of seconds on a CPU)."""
+
+    def observation_size(self) -> int:
+        if "_obs_size" not in self.__dict__:
+            obs = jax.eval_shape(self.reset, jax.random.PRNGKey(0)).obs
+            self.__dict__["_obs_size"] = int(obs.shape[-1])
+        return self.__dict__["_obs_size"]
+
+    return type(cls.__name__, (cls,), {"observation_size": property(observation_size),
+                                       "__module__": cls.__module__})  # fmt: skip
+
+
 SOLVER_KEYS = {"solver_iterations": "opt.iterations", "ls_iterations": "opt.ls_iterations"}
 
 
@@ -35,7 +52,7 @@ def _make_factory(name: str):
                 raise ValueError(
                     f"{name}: {key.split('.')[1]} must be an integer >= 1 or null, got {value!r}"
                 )
-        env = brax_envs.get_environment(name, backend="mjx", **cfg)
+        env = _fast_class(brax_envs._envs[name])(backend="mjx", **cfg)  # noqa: SLF001
         solver = {k: v for k, v in solver.items() if v is not None}
         if solver:
             env.sys = env.sys.tree_replace(solver)

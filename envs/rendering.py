@@ -6,10 +6,21 @@ before ``mujoco`` is first imported.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable, Mapping, Sequence
 
 import mujoco
 import numpy as np
+
+
+def available() -> tuple[bool, str]:
+    """(whether this process can make a renderer, why not). MuJoCo picks its OpenGL backend from
+    ``MUJOCO_GL`` when first imported; GLFW (the default) needs a display, and a second GLFW
+    attempt after a failed one can abort the process, so check before rendering."""
+    backend = mujoco.GLContext.__module__.rsplit(".", 1)[-1]
+    if backend == "glfw" and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return False, "no display for GLFW: set MUJOCO_GL=egl (or osmesa) before importing mujoco"
+    return True, ""
 
 
 def posed(

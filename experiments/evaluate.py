@@ -32,6 +32,9 @@ def render_episode(env, policy, key, steps: int, path: Path, width: int, height:
     # Envs that randomise the model per episode (jaka's button) provide the episode's model.
     model = env.mj_model_for(state) if hasattr(env, "mj_model_for") else _mj_model(env)
     data = mujoco.MjData(model)
+    ok, why = rendering.available()
+    if not ok:
+        raise UserError(f"cannot render: {why}")
     try:
         renderer = mujoco.Renderer(model, height=height, width=width)
     except Exception as e:  # no OpenGL context (set MUJOCO_GL=egl or osmesa)

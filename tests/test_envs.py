@@ -41,6 +41,7 @@ def test_env_contract(name):
 
     final, (obs, rew, done, trunc, fobs) = rollout(jax.random.PRNGKey(1))
     assert obs.shape == (STEPS, NUM_ENVS, w.observation_size)
+    assert env.observation_size == w.observation_size  # the raw env's (Brax's: from a trace)
     assert rew.shape == (STEPS, NUM_ENVS)
     for x in (obs, rew, fobs):
         assert np.all(np.isfinite(np.asarray(x))), name
@@ -71,6 +72,15 @@ def test_solver_budget_overrides():
     for bad in (0, 2.5, True):
         with pytest.raises(ValueError, match="ls_iterations must be an integer >= 1 or null"):
             envs.make("hopper", ls_iterations=bad)
+
+
+def test_brax_envs_are_brax_classes_with_a_traced_observation_size():
+    import brax.envs.hopper
+
+    env = envs.make("hopper")
+    assert isinstance(env, brax.envs.hopper.Hopper) and type(env).__name__ == "Hopper"
+    assert env.observation_size == 11  # qpos[1:] (5) + qvel (6), not an un-jitted MJX reset
+    assert "_obs_size" in vars(env)  # traced once, then cached
 
 
 def _settings(env) -> dict:
@@ -198,6 +208,9 @@ def test_rendering_frames():
 
     m = mujoco.MjModel.from_xml_string(_RENDER_XML)
     datas = [rendering.posed(m), rendering.posed(m, [0.5, 0.5])]
+    ok, why = rendering.available()
+    if not ok:
+        pytest.skip(f"no MuJoCo renderer: {why}")
     try:
         frames = rendering.render(m, datas, 24, 32, "top")
     except Exception as e:  # no OpenGL context (MUJOCO_GL=egl or osmesa)

@@ -108,7 +108,7 @@ def test_robots_notebook_runs_top_to_bottom(tmp_path, monkeypatch):
     assert np.abs(np.diff(ep["dist"])).max() < 0.05
 
     # Section 1 and 4's frames: only with an OpenGL context.
-    if ns["RENDER_ERROR"] is None:
+    if not ns["RENDER_ERROR"]:
         views = ns["views"]
         assert len(views) == 4
         for frames in (list(views.values()), ns["episode_frames"]):
