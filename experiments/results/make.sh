@@ -43,6 +43,12 @@ report $C/stop/runs/swimmer-stop-s0 $R/table1/runs/swimmer-paper --out $C/stop/s
 report $C/stop/runs/swimmer-stop-s0 $R/table1/runs/swimmer-paper --metric eval --out $C/stop/swimmer/eval
 report $C/stop/runs/hopper-stop-s0 $R/table1/runs/hopper-paper --out $C/stop/hopper
 report $C/stop/runs/hopper-stop-s0 $R/table1/runs/hopper-paper --metric eval --out $C/stop/hopper/eval
+# the stop at half the run (stop_epoch 125) on the fresh seeds 100-104, beside the fresh-seed runs
+# guided throughout, PPO and eq. 5 as written
+F="$C/stop/runs/hopper-stop125-s100 $C/stop/runs/swimmer-stop125-s100 $C/fresh-seeds/runs/hopper-chosen-s100
+  $C/fresh-seeds/runs/swimmer-chosen-s100 $R/fresh-seeds/runs"
+report $F --out $C/stop/fresh-seeds
+report $F --metric eval --out $C/stop/fresh-seeds/eval
 # Fig. 5, InMoov: PPO vs calibrated DemoPPO, seeds 100-104, demonstrations from a PPO expert (CPU)
 report $R/fig5/runs --out $R/fig5/inmoov
 report $R/fig5/runs --metric eval --out $R/fig5/inmoov/eval
