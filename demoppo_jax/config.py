@@ -185,7 +185,9 @@ class LfDConfig:
     kmeans_tol: float = 1e-4  # stop when the largest centroid shift is below this
     kmeans_init: str = "kmeans++"  # kmeans++ | random
     kmeans_max_points: int = 8192  # K-means runs on a uniform subsample of E of at most this size
-    stop_epoch: int = 1_000_000  # guidance off from this epoch on (paper: "after several")
+    # guidance off from this epoch on (paper: "after several"); never by default. On 1 M-step
+    # paper-preset runs, half the run (125) ended higher on held-out seeds (RESULTS.md, stop study)
+    stop_epoch: int = 1_000_000
     schedule: str = "constant"  # ratio schedule while on: constant | linear | exponential
     decay: float = 0.97  # per-epoch factor: of the exponential schedule; of bc_aux's term weight
     advantage: str = "constant"  # D_p advantage: td (critic 1-step TD) | td_positive | constant
