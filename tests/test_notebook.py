@@ -9,6 +9,7 @@ are skipped), with matplotlib's non-interactive Agg backend and a temporary work
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import matplotlib
@@ -51,6 +52,30 @@ def _check_valid_and_clean(nb: dict, name: str) -> None:
         compile(src, f"{name}[code cell {i}]", "exec")  # SyntaxError names the cell
 
 
+def run_notebook(path: Path, tmp_path: Path, monkeypatch, smoke: bool = False) -> dict:
+    """Executes ``path``'s code cells in order in one namespace (Agg backend, working directory
+    ``tmp_path``, ``DEMOPPO_REPO`` = this checkout, ``DEMOPPO_SMOKE=1`` when ``smoke``) and
+    returns the namespace. ``MUJOCO_GL``, which a notebook may set, is restored afterwards."""
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("DEMOPPO_REPO", str(ROOT))
+    if smoke:
+        monkeypatch.setenv("DEMOPPO_SMOKE", "1")
+    if "MUJOCO_GL" in os.environ:
+        monkeypatch.setenv("MUJOCO_GL", os.environ["MUJOCO_GL"])
+    else:
+        monkeypatch.delenv("MUJOCO_GL", raising=False)
+    ns: dict = {"__name__": "__main__"}
+    try:
+        for i, src in enumerate(_code_cells(_load(path))):
+            exec(compile(src, f"{path.name}[code cell {i}]", "exec"), ns)
+    finally:
+        plt.close("all")
+    return ns
+
+
 def test_notebook_is_valid_and_clean():
     nb = _load()
     _check_valid_and_clean(nb, NOTEBOOK.name)
@@ -63,16 +88,7 @@ def test_notebook_is_valid_and_clean():
 
 @pytest.mark.timeout(180, method="thread")  # "thread": a hang inside XLA fails, not stalls
 def test_notebook_runs_top_to_bottom(tmp_path, monkeypatch):
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    monkeypatch.chdir(tmp_path)
-    ns: dict = {"__name__": "__main__"}
-    try:
-        for i, src in enumerate(_code_cells(_load())):
-            exec(compile(src, f"{NOTEBOOK.name}[code cell {i}]", "exec"), ns)
-    finally:
-        plt.close("all")
+    ns = run_notebook(NOTEBOOK, tmp_path, monkeypatch)
 
     cfg = ns["config"]
     # Section 3: both training paths ran for every epoch and every seed, and learned something.
@@ -103,17 +119,7 @@ def test_notebook_runs_top_to_bottom(tmp_path, monkeypatch):
 def test_results_notebook_draws_table1_from_the_committed_runs(tmp_path, monkeypatch):
     nb = _load(RESULTS_NOTEBOOK)
     _check_valid_and_clean(nb, RESULTS_NOTEBOOK.name)
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("DEMOPPO_REPO", str(ROOT))
-    ns: dict = {"__name__": "__main__"}
-    try:
-        for i, src in enumerate(_code_cells(nb)):
-            exec(compile(src, f"{RESULTS_NOTEBOOK.name}[code cell {i}]", "exec"), ns)
-    finally:
-        plt.close("all")
+    ns = run_notebook(RESULTS_NOTEBOOK, tmp_path, monkeypatch)
     assert sorted(ns["curves"]) == ["ant", "hopper", "humanoid", "swimmer"]
     # the calibrated DemoPPO in every env, eq. 5 on ant, hopper and swimmer; x the four levels
     assert len(ns["rows"]) == (4 + 3) * 4
@@ -125,18 +131,7 @@ def test_results_notebook_draws_table1_from_the_committed_runs(tmp_path, monkeyp
 def test_quickstart_01_trains_ppo_and_demoppo_on_hopper(tmp_path, monkeypatch):
     nb = _load(QUICKSTART_01)
     _check_valid_and_clean(nb, QUICKSTART_01.name)
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("DEMOPPO_REPO", str(ROOT))
-    monkeypatch.setenv("DEMOPPO_SMOKE", "1")  # 2 epochs of the paper preset, 1 seed
-    ns: dict = {"__name__": "__main__"}
-    try:
-        for i, src in enumerate(_code_cells(nb)):
-            exec(compile(src, f"{QUICKSTART_01.name}[code cell {i}]", "exec"), ns)
-    finally:
-        plt.close("all")
+    ns = run_notebook(QUICKSTART_01, tmp_path, monkeypatch, smoke=True)  # 2 epochs, 1 seed
     cfg = ns["config"]
     assert cfg.env == "hopper" and cfg.ratios == (0.0, 0.4) and cfg.num_runs == 2
     assert ns["dataset"].num_episodes == 40 and ns["expert_return"] > 2500  # the shipped SAC demos

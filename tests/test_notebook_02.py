@@ -11,10 +11,9 @@ from pathlib import Path
 
 import jax
 import jax.numpy as jnp
-import matplotlib
 import numpy as np
 import pytest
-from test_notebook import _check_valid_and_clean, _code_cells, _load
+from test_notebook import _check_valid_and_clean, _load, run_notebook
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK = ROOT / "notebooks" / "02_demonstrations.ipynb"
@@ -35,18 +34,7 @@ def test_demonstrations_notebook_is_valid_and_clean():
 
 @pytest.mark.timeout(240, method="thread")  # "thread": a hang inside XLA fails, not stalls
 def test_demonstrations_notebook_runs_top_to_bottom(tmp_path, monkeypatch):
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("DEMOPPO_REPO", str(ROOT))
-    monkeypatch.setenv("DEMOPPO_SMOKE", "1")
-    ns: dict = {"__name__": "__main__"}
-    try:
-        for i, src in enumerate(_code_cells(_load(NOTEBOOK))):
-            exec(compile(src, f"{NOTEBOOK.name}[code cell {i}]", "exec"), ns)
-    finally:
-        plt.close("all")
+    ns = run_notebook(NOTEBOOK, tmp_path, monkeypatch, smoke=True)
     assert ns["SMOKE"] and ns["ENV"] == "hopper"
 
     # Section 3: the recorded dataset round-tripped with the parameter's episode count.

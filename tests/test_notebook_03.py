@@ -10,13 +10,11 @@ set ``MUJOCO_GL``: on a headless machine run ``MUJOCO_GL=egl pytest ...`` to che
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
-import matplotlib
 import numpy as np
 import pytest
-from test_notebook import _check_valid_and_clean, _code_cells, _load
+from test_notebook import _check_valid_and_clean, _load, run_notebook
 
 from demoppo_jax.envs.inmoov import constants as inmoov_c
 from demoppo_jax.envs.jaka import constants as jaka_c
@@ -40,22 +38,7 @@ def test_robots_notebook_is_valid_and_clean():
 
 @pytest.mark.timeout(240, method="thread")  # "thread": a hang inside XLA fails, not stalls
 def test_robots_notebook_runs_top_to_bottom(tmp_path, monkeypatch):
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("DEMOPPO_REPO", str(ROOT))
-    monkeypatch.setenv("DEMOPPO_SMOKE", "1")
-    if "MUJOCO_GL" in os.environ:  # the notebook may set it: restore it afterwards
-        monkeypatch.setenv("MUJOCO_GL", os.environ["MUJOCO_GL"])
-    else:
-        monkeypatch.delenv("MUJOCO_GL", raising=False)
-    ns: dict = {"__name__": "__main__"}
-    try:
-        for i, src in enumerate(_code_cells(_load(NOTEBOOK))):
-            exec(compile(src, f"{NOTEBOOK.name}[code cell {i}]", "exec"), ns)
-    finally:
-        plt.close("all")
+    ns = run_notebook(NOTEBOOK, tmp_path, monkeypatch, smoke=True)
     assert ns["SMOKE"] and ns["ROOT"] == ROOT
 
     # Section 2: the joint layout, from the models the envs simulate.

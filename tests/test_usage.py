@@ -87,14 +87,14 @@ def test_usage_line_composes_and_validates(argv):
         pytest.fail(f"no check for {line}")
 
 
-def _run_from_root(argv: list[str], tmp_path: Path) -> subprocess.CompletedProcess:
+def _run_from_root(argv: list[str]) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, *argv[1:]], cwd=ROOT, capture_output=True, text=True,
                           timeout=300)  # fmt: skip
 
 
-def test_cfg_job_line_prints_the_resolved_config(tmp_path):
+def test_cfg_job_line_prints_the_resolved_config():
     (argv,) = [a for a in LINES if "--cfg" in a]
-    res = _run_from_root(argv, tmp_path)
+    res = _run_from_root(argv)
     assert res.returncode == 0, res.stderr[-2000:]
     for key in ("ppo:", "lfd:", "num_envs: 4", "total_steps:"):
         assert key in res.stdout, key
@@ -103,6 +103,6 @@ def test_cfg_job_line_prints_the_resolved_config(tmp_path):
 def test_inspect_demos_line_prints_and_plots(tmp_path):
     (argv,) = [a for a in LINES if _module(a) == "experiments.inspect_demos"]
     argv = [tmp_path / "returns.png" if a.endswith(".png") else a for a in argv]
-    res = _run_from_root([str(a) for a in argv], tmp_path)
+    res = _run_from_root([str(a) for a in argv])
     assert res.returncode == 0, res.stderr[-2000:]
     assert "40" in res.stdout and (tmp_path / "returns.png").stat().st_size > 1000
