@@ -6,10 +6,10 @@ import functools
 import inspect
 from typing import Any
 
-import jax
 from brax import envs as brax_envs
 
 from demoppo_jax.envs.registry import register
+from demoppo_jax.envs.wrappers import traced_observation_size
 
 
 def _brax_defaults(name: str) -> dict[str, Any]:
@@ -26,13 +26,11 @@ def _brax_defaults(name: str) -> dict[str, Any]:
 
 @functools.cache
 def _fast_class(cls: type) -> type:
-    """``cls`` whose ``observation_size`` comes from an abstract trace of ``reset`` (under a
-    second), not Brax's un-jitted MJX reset (tens of seconds on a CPU)."""
+    """``cls`` whose ``observation_size`` is ``traced_observation_size``, cached."""
 
     def observation_size(self) -> int:
         if "_obs_size" not in self.__dict__:
-            obs = jax.eval_shape(self.reset, jax.random.PRNGKey(0)).obs
-            self.__dict__["_obs_size"] = int(obs.shape[-1])
+            self.__dict__["_obs_size"] = traced_observation_size(self)
         return self.__dict__["_obs_size"]
 
     return type(cls.__name__, (cls,), {"observation_size": property(observation_size),

@@ -28,6 +28,12 @@ import jax.numpy as jnp
 from brax.envs.base import Env, State
 
 
+def traced_observation_size(env: Env) -> int:
+    """``env``'s observation size from an abstract trace of ``reset`` (under a second), not
+    Brax's ``observation_size``, which runs an un-jitted reset (~30 s for MJX hopper on CPU)."""
+    return int(jax.eval_shape(env.reset, jax.random.PRNGKey(0)).obs.shape[-1])
+
+
 def strong(x):
     """``x`` without a weak type (other leaves as they are), so that states before and after a
     step (a scan carry, a reset and a step state) have identical avals: one compile."""
@@ -48,9 +54,7 @@ class TrainingEnv:
         self.episode_length = int(episode_length)
         # |obs| above it counts as a diverged simulation; None: no check (diverged always 0)
         self.obs_limit = None if obs_limit is None else float(obs_limit)
-        # eval_shape: Brax's observation_size runs an un-jitted reset (~20 s for MJX on CPU).
-        obs = jax.eval_shape(env.reset, jax.random.PRNGKey(0)).obs
-        self.observation_size = int(obs.shape[-1])
+        self.observation_size = traced_observation_size(env)
         self.action_size = env.action_size
 
     @property
