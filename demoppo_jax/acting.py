@@ -22,6 +22,7 @@ class Transition:
     episode_return: jax.Array  # finished episode's return where done
     episode_length: jax.Array  # finished episode's length where done
     diverged: jax.Array  # 1 if the simulation diverged at this step (ended as a termination)
+    metrics: dict  # the env's own per-step ``state.metrics`` (task terms, distances, contacts)
 
 
 def unroll(env, networks, policy_params, normalizer, env_state: State, key, length: int):
@@ -44,6 +45,7 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
             episode_return=nstate.info["episode_return"],
             episode_length=nstate.info["episode_length"],
             diverged=diverged,
+            metrics=dict(nstate.metrics),
         )
         return nstate, tr
 

@@ -60,6 +60,19 @@ def _flat(x: jax.Array) -> jax.Array:
     return x.reshape((-1,) + x.shape[2:])
 
 
+def env_metrics(traj) -> dict:
+    """``env/<name>``: the mean of each of the env's own metrics over the epoch's env steps,
+    diverged steps left out (a per-step rate or level; × the episode length for per-episode
+    totals, e.g. JAKA's ``env/pressed`` is the share of steps with the button pressed)."""
+    ok = 1.0 - traj.diverged
+    n = jnp.maximum(jnp.sum(ok), 1.0)
+    return {
+        f"env/{k}": jnp.sum(jnp.where(ok > 0, v.astype(jnp.float32), 0.0)) / n
+        for k, v in traj.metrics.items()
+        if v.shape == ok.shape  # per-env scalars only
+    }
+
+
 def _finite(tree) -> jax.Array:
     leaves = [
         jnp.all(jnp.isfinite(x))
@@ -205,6 +218,7 @@ class Trainer:
                 ).astype(jnp.float32),
                 "health/finite_obs": _finite(traj.obs).astype(jnp.float32),
                 "health/diverged_steps": jnp.sum(traj.diverged),  # env steps reset as diverged
+                **env_metrics(traj),
             }
         )
         new = ts.replace(

@@ -46,6 +46,30 @@ PAPER_TABLE1 = {
     "swimmer": {85: 0.60, 70: 0.71, 50: 0.77, 20: 1.00},
 }
 METRICS = {"train": "train/episode_return", "eval": "eval/episode_reward"}
+ENV_METRIC = "env/"  # --metric env/<name>: the env's own metric, its mean over each epoch's steps
+
+
+def metric_column(metric: str) -> str:
+    """The metrics.csv column of ``--metric``: train, eval, or an ``env/<name>`` column."""
+    if metric in METRICS:
+        return METRICS[metric]
+    if metric.startswith(ENV_METRIC) and len(metric) > len(ENV_METRIC):
+        return metric
+    raise ReportError(
+        f"--metric {metric!r}: allowed: {', '.join(METRICS)}, or {ENV_METRIC}<name> (a column "
+        "of the env's own metrics, e.g. env/pressed)"
+    )
+
+
+def _what(metric: str) -> str:
+    return f"{metric} return" if metric in METRICS else metric
+
+
+def per_epoch(metric: str) -> bool:
+    """Whether ``metric`` is logged every epoch (eval only after every chunk)."""
+    return metric != "eval"
+
+
 # LfD settings added after runs were committed: what those runs did (no held-out frames, eq. 5)
 LEGACY_LFD = {"lfd.term": "unclipped", "lfd.holdout": 0.0}
 # Config keys that may differ between runs compared in one env: the seeds, the LfD settings (they
@@ -341,7 +365,7 @@ def _one_per_seed(runs: list[Run]) -> list[Run]:
 
 
 def _check_same_setup(env: str, runs: list[Run], metric: str) -> None:
-    free = FREE_KEYS if metric == "train" else tuple(k for k in FREE_KEYS if k not in EVAL_KEYS)
+    free = FREE_KEYS if per_epoch(metric) else tuple(k for k in FREE_KEYS if k not in EVAL_KEYS)
     ref = runs[0]
     for r in runs[1:]:
         keys = sorted(set(ref.config) | set(r.config))
@@ -415,7 +439,7 @@ class Curves:
 
 
 def build_curves(env: str, methods: list[Method], metric: str, window: int) -> Curves:
-    col = METRICS[metric]
+    col = metric_column(metric)
     steps = methods[0].runs[0].steps
     raw = []
     for m in methods:
@@ -528,7 +552,7 @@ def compare(c: Curves, n_resamples: int, seed: int) -> list[Comparison]:
 
 def final_returns(m: Method, metric: str) -> np.ndarray:
     """[S] each seed's mean return over the last 10 % of its epochs (at least one)."""
-    col = METRICS[metric]
+    col = metric_column(metric)
     vals = []
     for r in m.runs:
         v = r.columns[col][np.isfinite(r.columns[col])]
@@ -599,8 +623,13 @@ def write_table1(out: Path, comps: list[Comparison], curves: dict, opts) -> str:
         "train": "training episode return (mean of the episodes that finished in each epoch, "
         "the paper's 'cumulative episode rewards')",
         "eval": "deterministic evaluation return (logged after every chunk)",
-    }[opts.metric]
-    unit = "epochs" if opts.metric == "train" else "evaluations"
+    }.get(
+        opts.metric,
+        f"the env's metric {opts.metric} (its mean over each epoch's env steps; the levels "
+        "below assume higher is better: for a metric where lower is better read the curves and "
+        "the final values)",
+    )
+    unit = "epochs" if per_epoch(opts.metric) else "evaluations"
     lines = [
         "# Table 1: env steps DemoPPO needs / PPO needs to reach x % of PPO's maximum mean return",
         "",
@@ -695,7 +724,7 @@ def write_final(out: Path, groups: dict, curves: dict, comps: list[Comparison], 
     lines = [
         "# Final return and area under the curve",
         "",
-        f"Final return: each seed's mean {opts.metric} return over the last 10 % of its logged "
+        f"Final return: each seed's mean {_what(opts.metric)} over the last 10 % of its logged "
         "epochs, then the mean over seeds with a 95 % bootstrap interval. AUC ratio: the area "
         "under DemoPPO's mean (smoothed) curve over PPO's, on the common step grid "
         "(> 1: DemoPPO collects more return over the run; n/a where either area is negative, "
@@ -1005,7 +1034,7 @@ def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
                     ax.axvline(stop * spe, color=f"C{i}", ls=":", lw=1)
         ax.set_title(cv.env)
         ax.set_xlabel("env steps")
-        ax.set_ylabel(f"{opts.metric} episode return")
+        ax.set_ylabel(_what(opts.metric))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.22))
 
@@ -1053,9 +1082,8 @@ def report(
     plots: bool = True,
 ) -> dict:
     """Writes every table and figure to ``out``; returns {name: text or path}."""
-    if metric not in METRICS:
-        raise ReportError(f"--metric {metric!r}: allowed: {', '.join(METRICS)}")
-    window = (5 if metric == "train" else 1) if smooth_window is None else smooth_window
+    metric_column(metric)  # a clear error for an unknown --metric
+    window = (5 if per_epoch(metric) else 1) if smooth_window is None else smooth_window
     if not isinstance(window, int) or window < 1:
         raise ReportError(f"--smooth {window!r}: must be an integer >= 1 (1 = no smoothing)")
     if max_steps is not None and max_steps < 1:
@@ -1101,12 +1129,16 @@ def main(argv: list[str] | None = None) -> None:
     )
     p.add_argument("paths", nargs="+", help="run directories, or folders holding them")
     p.add_argument("--out", required=True, help="folder for the tables and figures")
-    p.add_argument("--metric", default="train", help="train (default) | eval")
+    p.add_argument(
+        "--metric",
+        default="train",
+        help="train (default) | eval | env/<name> (an env metric, e.g. env/pressed)",
+    )
     p.add_argument(
         "--smooth",
         type=int,
         default=None,
-        help="trailing-mean window in logged points (default 5 for train, 1 for eval)",
+        help="trailing-mean window in logged points (default 5 per-epoch metrics, 1 for eval)",
     )
     p.add_argument("--max-steps", type=int, default=None, help="use only epochs up to this step")
     p.add_argument("--resamples", type=int, default=5000, help="bootstrap resamples")

@@ -64,6 +64,10 @@ def test_run_writes_outputs(full_run):
     rows = _rows(d)
     assert [int(r["epoch"]) for r in rows] == list(range(1, 9))
     assert rows[-1]["eval/episode_reward"] != ""
+    # the env's own metrics: probe_reach's reward_reach is its reward, so its per-step mean is
+    # train/reward_mean (no step diverges on the probe)
+    for r in rows:
+        assert float(r["env/reward_reach"]) == pytest.approx(float(r["train/reward_mean"]), 1e-5)
 
 
 def test_resume_equals_uninterrupted(full_run, tmp_path):

@@ -201,6 +201,7 @@ def test_obstacle_contact_detected_and_penalised(env, fns, state0):
     s1 = step(s, jnp.zeros((B, 6)))
     n = np.asarray(s1.metrics["contacts"])
     assert np.all(n[:3] >= 1) and n[3] == 0, n
+    np.testing.assert_array_equal(s1.metrics["touching"], [1, 1, 1, 0])
     kw = env._reward_kw  # noqa: SLF001
     np.testing.assert_allclose(s1.metrics["reward_contact"], -kw["contact_weight"] * n)
     assert np.all(np.asarray(s1.metrics["reward_contact"])[:3] < 0)

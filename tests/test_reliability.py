@@ -26,6 +26,7 @@ import signal
 import subprocess
 import sys
 import time
+import types
 from pathlib import Path
 
 import jax
@@ -39,6 +40,7 @@ from omegaconf import OmegaConf
 from demoppo_jax import checkpoint as ckpt
 from demoppo_jax import demos as demos_lib
 from demoppo_jax import envs
+from demoppo_jax import train as train_lib
 from demoppo_jax.config import ConfigError, LfDConfig, PPOConfig, TrainConfig
 from demoppo_jax.envs.probe import ProbeReach
 from demoppo_jax.experiments import run as run_cli
@@ -259,8 +261,20 @@ def test_diverged_envs_restart_and_the_run_goes_on(nan_overrides, tmp_path):
     assert all(div[e, 1 - bad] == 0 for e in range(1, 9))
     assert all(float(r["health/finite_obs"]) == 1 and float(r["health/finite_loss"]) == 1
                for r in rows)  # fmt: skip
+    assert all(np.isfinite(float(r["env/reward_reach"])) for r in rows)  # diverged steps left out
     st, _, _ = ckpt.restore(d, _abstract(d))
     assert all(np.isfinite(x).all() for x in jax.tree.leaves(st.policy_params))
+
+
+def test_env_metrics_leave_out_diverged_steps():
+    """env/<name>: the mean over the epoch's non-diverged steps of each per-env scalar metric."""
+    traj = types.SimpleNamespace(
+        diverged=jnp.array([[0.0, 1.0], [0.0, 0.0]]),
+        metrics={"m": jnp.array([[1.0, jnp.nan], [3.0, 5.0]]), "vector": jnp.ones((2, 2, 3)),
+                 "flag": jnp.array([[True, True], [False, True]])},
+    )  # fmt: skip
+    got = {k: float(v) for k, v in train_lib.env_metrics(traj).items()}
+    assert got == {"env/m": 3.0, "env/flag": pytest.approx(2 / 3)}
 
 
 # ----- 2. signals and kill -9 ------------------------------------------------------------------

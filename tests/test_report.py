@@ -57,7 +57,8 @@ def write_run(
         node[last] = v
     (d / "config.yaml").write_text(yaml.safe_dump(cfg))
     cols = ["epoch", "env_steps", "run", "seed", "lfd_ratio", "eval/episode_reward",
-            "lfd/selected_frac", "train/episode_return", "train/kl_stopped"]  # fmt: skip
+            "lfd/selected_frac", "train/episode_return", "train/kl_stopped",
+            "env/pressed"]  # fmt: skip
     rows, e = [], np.arange(1, epochs + 1)
     for i, s in enumerate(seeds):
         for j, (ratio, fn) in enumerate(sorted(curves.items())):
@@ -65,7 +66,7 @@ def write_run(
             for k in range(epochs):
                 ev = y[k] if (k + 1) % 10 == 0 else ""
                 rows.append([k + 1, (k + 1) * SPE, i * len(curves) + j, s, ratio, ev,
-                             0.5 if ratio else 0.0, y[k], 0.0])  # fmt: skip
+                             0.5 if ratio else 0.0, y[k], 0.0, y[k] / 100])  # fmt: skip
     rows.sort(key=lambda r: (r[0], r[2]))
     path = d / ("metrics.csv.gz" if gz else "metrics.csv")
     with gzip.open(path, "wt", newline="") if gz else path.open("w", newline="") as f:
@@ -137,6 +138,21 @@ def test_eval_metric_final_auc_iqm_and_gz(tmp_path):
     assert a.exists() and b.exists()
 
 
+def test_env_metric_curves_and_levels(tmp_path):
+    """--metric env/<name>: an env metric logged every epoch (JAKA's share of steps pressed)."""
+    d = write_run(tmp_path / "run", {0.0: ppo_curve, 0.2: fast_curve})
+    res = rp.report([str(d)], tmp_path / "out", metric="env/pressed", smooth_window=1,
+                    resamples=200)  # fmt: skip
+    r50 = next(r for r in table(tmp_path / "out") if r["level_pct"] == "50")
+    assert float(r50["ppo_max"]) == pytest.approx(1.0) and float(r50["ratio"]) == 0.5
+    assert "the env's metric env/pressed" in res["table1"]
+    assert "mean env/pressed over the last 10 %" in res["final"]
+    with (tmp_path / "out" / "final.csv").open() as f:
+        ppo = next(r for r in csv.DictReader(f) if r["method"] == "PPO")
+    assert float(ppo["final_return"]) == pytest.approx(0.95, abs=0.01)  # epochs 181-200: y/100
+    assert (tmp_path / "out" / "curves_hopper.png").is_file()
+
+
 def test_regenerates_byte_for_byte(tmp_path):
     d = write_run(tmp_path / "run", {0.0: ppo_curve, 0.2: fast_curve})
     rp.report([str(d)], tmp_path / "o1", resamples=300, plots=True)
@@ -190,12 +206,14 @@ def test_guidance_methods_in_one_table(tmp_path):
         ("steps", "different step counts.*--max-steps 100000"),
         ("one_seed", "has 1 seed"),
         ("no_csv", "metrics.csv is missing"),
-        ("half_written", r"line 1202 has 4 fields instead of 9 \(half-written"),
+        ("half_written", r"line 1202 has 4 fields instead of 10 \(half-written"),
         ("missing_rows", "run 1 has epochs"),
         ("env_filter", "holds env 'hopper'"),
         ("dup_seed", r"seed\(s\) \[0, 1, 2\] of one method appear twice"),
         ("no_ppo", "no PPO runs"),
         ("bad_metric", "--metric 'test'"),
+        ("bare_env_metric", r"--metric 'env/': allowed: train, eval, or env/<name>"),
+        ("no_env_metric", "has no column 'env/dist'"),
     ],
 )
 def test_clear_errors(tmp_path, case, match):
@@ -228,6 +246,10 @@ def test_clear_errors(tmp_path, case, match):
         paths = [str(write_run(tmp_path / "b", {0.2: fast_curve}))]
     elif case == "bad_metric":
         kw["metric"] = "test"
+    elif case == "bare_env_metric":
+        kw["metric"] = "env/"
+    elif case == "no_env_metric":
+        kw["metric"] = "env/dist"
     out = tmp_path / "out"
     with pytest.raises(rp.ReportError, match=match):
         rp.report(paths, out, resamples=200, plots=False, **kw)

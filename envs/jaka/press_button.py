@@ -33,7 +33,8 @@ while a capsule obstacle slides back and forth along x through the workspace.
   least ``press_depth``. c_l = the clearance of arm link l: the smallest surface distance of its
   collision capsules to the obstacle's (negative when they overlap). Each term is in
   ``state.metrics`` (reward_clear as ``reward_clearance``), with ``clearance`` (the smallest
-  c_l). The clearance term and observation are this env's addition to the original, which
+  c_l), ``dist``, ``obstacle_dist``, ``contacts``, ``touching`` (n_contacts > 0) and ``pressed``
+  (training logs their per-step means as ``env/<name>``). The clearance term and observation are this env's addition to the original, which
   shaped only the tool tip's distance: contacts of the upper arm and forearm, not the tool,
   dominated (docs/jaka-notes.md).
 * **Floor**: arm geoms collide with the floor (``floor_collision``, default on; as in the
@@ -358,6 +359,7 @@ class JakaPressButton(Env):
             "dist": _f32(dist),
             "obstacle_dist": _f32(obst_dist),
             "contacts": n_contacts,
+            "touching": _f32(n_contacts > 0),  # its mean over steps: the share of steps touching
             "pressed": pressed,
             "clearance": jnp.min(clear),
         }
