@@ -21,6 +21,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import orbax.checkpoint as ocp
 
 from demoppo_jax.config import TrainConfig, flatten
@@ -53,14 +54,24 @@ def _to_items(tree) -> dict[str, Any]:
 
 def _from_items(items: dict[str, Any], abstract):
     """Inverse of ``_to_items`` against an abstract tree (zero-size leaves rebuilt empty)."""
-    import jax.numpy as jnp
-
     paths, treedef = jax.tree_util.tree_flatten_with_path(abstract)
     leaves = [
-        items[jax.tree_util.keystr(p)] if a.size > 0 else jnp.zeros(a.shape, a.dtype)
+        _like_fresh(items[jax.tree_util.keystr(p)], a) if a.size else jnp.zeros(a.shape, a.dtype)
         for p, a in paths
     ]
     return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
+def _like_fresh(x, abstract_leaf):
+    """A restored leaf placed as a freshly initialised one is: orbax commits every array to a
+    device, and a committed argument lowers to another program than the fresh state's
+    uncommitted one (a resumed run would then miss the persistent compilation cache). Leaves
+    with a sharding in ``abstract`` (a device mesh) stay as restored."""
+    if getattr(abstract_leaf, "sharding", None) is not None or not isinstance(x, jax.Array):
+        return x
+    if jnp.issubdtype(x.dtype, jax.dtypes.extended):
+        return x
+    return jnp.asarray(np.asarray(x))
 
 
 class Checkpointer:

@@ -24,6 +24,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from demoppo_jax import acting, guidance, losses
 from demoppo_jax import envs as envs_registry
 from demoppo_jax.config import CATEGORICAL, TrainConfig
+from demoppo_jax.envs.wrappers import strong
 from demoppo_jax.gae import compute_gae, td_error
 from demoppo_jax.guidance.base import (
     DemoFrames,
@@ -448,8 +449,9 @@ class Trainer:
         LAPACK QR, which deadlocks jaxlib 0.10's CPU runtime for >= 6 runs on 2 cores."""
 
         def fn(keys, ratios, hparams, demos):
-            return jax.lax.map(lambda a: self.pretrain(self.init(*a), demos),
-                               (keys, ratios, hparams))  # fmt: skip
+            state = jax.lax.map(lambda a: self.pretrain(self.init(*a), demos),
+                                (keys, ratios, hparams))  # fmt: skip
+            return jax.tree.map(strong, state)  # as a restored state is: no weak types
 
         jitted = jax.jit(fn, out_shardings=self._state_shardings(fn))
 

@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import jax
 import pytest
 from hydra import compose, initialize_config_dir
 
@@ -213,6 +214,25 @@ def test_second_start_loads_the_compilation_cache(tmp_path):
     assert seen[0]["dir"] == str(cache) and seen[0]["hits"] == 0 and seen[0]["written"] >= 1
     assert seen[1]["written"] == 0 and seen[1]["hits"] >= seen[0]["written"], seen
     assert seen[1]["saved_s"] > 0
+
+
+def test_a_restored_state_lowers_to_the_fresh_states_programs(full_run):
+    """A resumed run's chunk and eval programs are the fresh run's (same lowered text, so the
+    same persistent-cache entry): the restored leaves are uncommitted and strongly typed, as
+    the fresh state's are. A committed or weakly typed leaf changes the program."""
+    d, _ = full_run
+    overrides = ["resume=" + str(d), "total_steps=320"]
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        s = run_cli.RunSession(compose("config", overrides=overrides), overrides)
+        s.check()
+    t = s.trainer
+    fresh = t.init_runs(t.run_keys(), t.run_ratios())
+    chunk = lambda st: t.chunk.lower(st, t.demos).as_text()  # noqa: E731
+    assert chunk(s.state) == chunk(fresh)
+    key = jax.random.PRNGKey(0)
+    assert t.evaluate.lower(s.state, key).as_text() == t.evaluate.lower(fresh, key).as_text()
+    committed = jax.device_put(s.state, jax.devices()[0])
+    assert chunk(committed) != chunk(fresh)  # what orbax alone returns
 
 
 def test_sweep_runs_as_one_program_and_logs_each_runs_values(tmp_path):
