@@ -1034,7 +1034,7 @@ def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
                     ax.axvline(stop * spe, color=f"C{i}", ls=":", lw=1)
         ax.set_title(cv.env)
         ax.set_xlabel("env steps")
-        ax.set_ylabel(_what(opts.metric))
+        ax.set_ylabel(f"{opts.metric} episode return" if opts.metric in METRICS else opts.metric)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.22))
 

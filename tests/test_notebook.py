@@ -121,8 +121,8 @@ def test_results_notebook_draws_table1_from_the_committed_runs(tmp_path, monkeyp
     _check_valid_and_clean(nb, RESULTS_NOTEBOOK.name)
     ns = run_notebook(RESULTS_NOTEBOOK, tmp_path, monkeypatch)
     assert sorted(ns["curves"]) == ["ant", "hopper", "humanoid", "swimmer"]
-    # the calibrated DemoPPO in every env, eq. 5 on ant, hopper and swimmer; x the four levels
-    assert len(ns["rows"]) == (4 + 3) * 4
+    # the calibrated DemoPPO and eq. 5 in every env; x the four levels
+    assert len(ns["rows"]) == (4 + 4) * 4
     assert (tmp_path / "results_out" / "table1.md").is_file()
     assert "IQM" in ns["tables"]["final"]
 
