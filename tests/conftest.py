@@ -2,23 +2,11 @@
 
 from __future__ import annotations
 
-import atexit
-import os
-import shutil
-import tempfile
-from pathlib import Path
-
 import jax
 import jax.numpy as jnp
 import pytest
 
 from demoppo_jax.guidance import DemoFrames
-
-# The CLI's default compilation cache is ~/.cache/demoppo_jax/xla: the tests (and the processes
-# they start) get a temporary home, shared by the session, so nothing is written to the user's.
-os.environ.setdefault("MPLCONFIGDIR", str(Path.home() / ".config" / "matplotlib"))
-os.environ["HOME"] = tempfile.mkdtemp(prefix="demoppo-tests-home-")
-atexit.register(shutil.rmtree, os.environ["HOME"], ignore_errors=True)
 
 
 def make_reach_demos(n: int = 256, size: int = 2, seed: int = 0) -> DemoFrames:
