@@ -8,7 +8,10 @@
 #   jobs: jaka, jaka-long, jaka-bonus (paper preset); jaka2k, jaka2k-g995 (2000-step
 #   episodes, Brax-style minibatch PPO); jaka2k-lfd (jaka2k as DemoPPO, td_positive, on
 #   100 scripted episodes recorded first, inside its T); jaka2k-calib (the same with the
-#   calibrated lfd defaults at ratio 0.4); at most two at once (see experts.sh)
+#   calibrated lfd defaults at ratio 0.4); jaka2k-calib-ppo (jaka2k-calib on 100 episodes of the
+#   shipped GPU PPO policy, as the paper took its demonstrations from a trained PPO model; that
+#   policy sees the original 26-d observation, so this job and its PPO, jaka2k-orig, run the
+#   original observation and reward: no link clearances); at most two at once (see experts.sh)
 source ${PRELUDE:-bench/gpu/prelude.sh}
 T=${T:-130}
 U=${U:-250}  # paper-preset jobs: steps per env per epoch (short runs: 64, for more PPO epochs in T)
@@ -25,14 +28,19 @@ BRAX="preset=massive ppo.num_envs=2048 ppo.unroll_length=64 ppo.num_minibatches=
 # per job: episode length and overrides. jaka-long: 500-step episodes, so the button is free
 # again after the obstacle's sweep (the 250-step policy never presses when the obstacle comes)
 declare -A EP=([jaka]=250 [jaka-long]=500 [jaka-bonus]=250 [jaka2k]=2000 [jaka2k-g995]=2000
-  [jaka2k-lfd]=2000 [jaka2k-calib]=2000)
+  [jaka2k-lfd]=2000 [jaka2k-calib]=2000 [jaka2k-calib-ppo]=2000 [jaka2k-orig]=2000)
 DEMOS=/tmp/r/scripted.npz  # the -lfd jobs' scripted demonstrations, recorded in the call
+PPO_DEMOS=/tmp/r/ppo.npz  # jaka2k-calib-ppo's, from the shipped GPU policy
+PPO_EXPERT=demos/jaka/ppo_2000steps_gpu/policy
+ORIG="+env.overrides.clearance_obs=false +env.overrides.clearance_weight=0.0"  # that policy's env
 declare -A ARGS=([jaka]="$PAPER" [jaka-long]="$PAPER"
   [jaka-bonus]="$PAPER ++env.overrides.press_bonus=50.0"
   [jaka2k]="$BRAX ppo.gamma=0.99" [jaka2k-g995]="$BRAX ppo.gamma=0.995"
   [jaka2k-lfd]="$BRAX ppo.gamma=0.99 lfd.ratio=0.2 lfd.advantage=td_positive lfd.stop_epoch=60
     lfd.demos=$DEMOS"
-  [jaka2k-calib]="$BRAX ppo.gamma=0.99 lfd.ratio=0.4 lfd.action_limit=0.995 lfd.demos=$DEMOS")
+  [jaka2k-calib]="$BRAX ppo.gamma=0.99 lfd.ratio=0.4 lfd.action_limit=0.995 lfd.demos=$DEMOS"
+  [jaka2k-calib-ppo]="$BRAX ppo.gamma=0.99 lfd.ratio=0.4 lfd.action_limit=0.995 lfd.demos=$PPO_DEMOS
+    $ORIG" [jaka2k-orig]="$BRAX ppo.gamma=0.99 $ORIG")
 COMMON="env=jaka total_steps=10000000000 logging.progress=false logging.tensorboard=false
   num_eval_envs=16"
 mkdir -p /tmp/r
@@ -46,6 +54,10 @@ one() {
     if [[ $j == *-lfd || $j == *-calib ]]; then  # record the demonstrations first, on the same 2000-step episodes
       timeout 200 python3 -m experiments.make_demos env=jaka expert.algo=scripted \
         env.episode_length=${EP[$j]} out=$DEMOS overwrite=true > /tmp/r/$j.demos.log 2>&1
+      t=$((T - SECONDS + t0))
+    elif [[ $j == *-ppo ]]; then
+      timeout 200 python3 -m experiments.make_demos env=jaka expert.checkpoint=$PPO_EXPERT $ORIG \
+        env.episode_length=${EP[$j]} out=$PPO_DEMOS overwrite=true > /tmp/r/$j.demos.log 2>&1
       t=$((T - SECONDS + t0))
     fi
     timeout $((t + 90)) python3 -m experiments.run $COMMON ${ARGS[$j]} \
