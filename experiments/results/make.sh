@@ -55,6 +55,7 @@ report $R/fig5/runs --metric eval --out $R/fig5/inmoov/eval
 # hopper with a fixed MJX solver budget (1 iteration x 4 line-search steps, Brax's ant/humanoid
 # setting) on fresh seeds 100-104: PPO and calibrated DemoPPO (2-core CPU)
 report $R/solver-budget/runs --out $R/solver-budget
-# guidance methods on hopper (same solver budget, seeds 100-104, 1 M steps; 2-core CPU): the
-# solver-budget PPO and calibrated DemoPPO beside DAPG (alone and after BC), BC init and PPO + BC
-report $R/solver-budget/runs $R/baselines/runs --out $R/baselines
+# guidance methods (seeds 100-104; 2-core CPU): hopper (same solver budget, 1 M steps), the
+# solver-budget PPO and calibrated DemoPPO beside DAPG (alone and after BC), BC init and PPO + BC;
+# ant (3 M steps), the fresh-seed PPO and calibrated DemoPPO beside DAPG after BC
+report $R/solver-budget/runs $R/baselines/runs $C/fresh-seeds/runs/ant-chosen-s100 --out $R/baselines
