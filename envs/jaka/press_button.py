@@ -34,9 +34,9 @@ while a capsule obstacle slides back and forth along x through the workspace.
   collision capsules to the obstacle's (negative when they overlap). Each term is in
   ``state.metrics`` (reward_clear as ``reward_clearance``), with ``clearance`` (the smallest
   c_l), ``dist``, ``obstacle_dist``, ``contacts``, ``touching`` (n_contacts > 0) and ``pressed``
-  (training logs their per-step means as ``env/<name>``). The clearance term and observation are this env's addition to the original, which
-  shaped only the tool tip's distance: contacts of the upper arm and forearm, not the tool,
-  dominated (docs/jaka-notes.md).
+  (training logs their per-step means as ``env/<name>``). The clearance term and observation
+  are this env's addition to the original, which shaped only the tool tip's distance: contacts
+  of the upper arm and forearm, not the tool, dominated (docs/jaka-notes.md).
 * **Floor**: arm geoms collide with the floor (``floor_collision``, default on; as in the
   original's PyBullet ground plane). Without it a policy learnt to fold the arm through the floor.
   Floor contacts are neither counted nor penalised as obstacle contacts.
