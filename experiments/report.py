@@ -61,8 +61,9 @@ def metric_column(metric: str) -> str:
     )
 
 
-def _what(metric: str) -> str:
-    return f"{metric} return" if metric in METRICS else metric
+def _what(metric: str, noun: str = "return") -> str:
+    """How tables and axes name ``metric``: "train return", or an env metric's column."""
+    return f"{metric} {noun}" if metric in METRICS else metric
 
 
 def per_epoch(metric: str) -> bool:
@@ -1034,7 +1035,7 @@ def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
                     ax.axvline(stop * spe, color=f"C{i}", ls=":", lw=1)
         ax.set_title(cv.env)
         ax.set_xlabel("env steps")
-        ax.set_ylabel(f"{opts.metric} episode return" if opts.metric in METRICS else opts.metric)
+        ax.set_ylabel(_what(opts.metric, "episode return"))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.22))
 
