@@ -21,7 +21,7 @@ from brax.training.acme import running_statistics
 from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from demoppo_jax import acting, guidance, losses
+from demoppo_jax import acting, executables, guidance, losses
 from demoppo_jax import envs as envs_registry
 from demoppo_jax.config import CATEGORICAL, TrainConfig
 from demoppo_jax.envs.wrappers import strong
@@ -453,7 +453,7 @@ class Trainer:
                                 (keys, ratios, hparams))  # fmt: skip
             return jax.tree.map(strong, state)  # as a restored state is: no weak types
 
-        jitted = jax.jit(fn, out_shardings=self._state_shardings(fn))
+        jitted = self._stored(jax.jit(fn, out_shardings=self._state_shardings(fn)), "init")
 
         def init_runs(keys, ratios, hparams=None):
             return jitted(keys, ratios, self.run_hparams() if hparams is None else hparams,
@@ -474,11 +474,13 @@ class Trainer:
         n = self.config.chunk_epochs
         fn = jax.vmap(lambda ts, d: self.run_epochs(ts, d, n), in_axes=(0, None))
         if self.mesh is None:
-            return jax.jit(fn, donate_argnums=0)
+            return self._stored(jax.jit(fn, donate_argnums=0), "chunk")
         abstract = jax.eval_shape(self.init_runs, self.run_keys(), self.run_ratios())
         shard = self.state_shardings(abstract)
         rep = NamedSharding(self.mesh, PartitionSpec())
-        return jax.jit(fn, in_shardings=(shard, rep), out_shardings=(shard, rep), donate_argnums=0)
+        jitted = jax.jit(fn, in_shardings=(shard, rep), out_shardings=(shard, rep),
+                         donate_argnums=0)  # fmt: skip
+        return self._stored(jitted, "chunk")
 
     @functools.cached_property
     def evaluate(self):
@@ -488,7 +490,20 @@ class Trainer:
             keys = jax.random.split(key, ts.epoch.shape[0])
             return jax.vmap(self.evaluate_one)(ts.policy_params, ts.normalizer, keys)
 
-        return jax.jit(fn)
+        return self._stored(jax.jit(fn), "evaluate", eval_envs=True)
+
+    def _stored(self, jitted, name: str, eval_envs: bool = False) -> executables.Stored:
+        """``jitted`` with its executables kept on disk (``executables``), keyed by the config
+        (less what its program does not read: total_steps, and num_eval_envs outside eval) and
+        the env's wrapper classes."""
+        cfg = dataclasses.replace(self.config, total_steps=0)
+        if not eval_envs:
+            cfg = dataclasses.replace(cfg, num_eval_envs=0)
+        env, kinds = self.env, []
+        while env is not None and len(kinds) < 16:
+            kinds.append(f"{type(env).__module__}.{type(env).__qualname__}")
+            env = getattr(env, "env", None)
+        return executables.Stored(jitted, name, repr((cfg, kinds)))
 
     def _state_shardings(self, fn):
         if self.mesh is None:

@@ -210,10 +210,15 @@ def use_compilation_cache(path: str | None) -> dict | None:
     JAX has it, i.e. off unless ``JAX_COMPILATION_CACHE_DIR`` is set).
 
     A second start of the same program (a resumed run, another identical run) loads the compiled
-    chunk from disk instead of compiling it. Returns the live hit/miss counts of this process.
+    chunk from disk instead of compiling it; ``<path>/executables`` keeps the executables
+    themselves, so that such a start also skips tracing (``demoppo_jax.executables``). Returns
+    the live hit/miss counts of this process.
     """
     global _CACHE_COUNTER
+    from demoppo_jax import executables
+
     if path is None:
+        executables.use(None)
         return None
     d = Path(str(path)).expanduser()
     try:
@@ -232,9 +237,21 @@ def use_compilation_cache(path: str | None) -> dict | None:
 
         jax.config.update("jax_compilation_cache_dir", str(d))
         cc.reset_cache()  # the cache binds its directory on first use
+    executables.use(d / "executables")  # the traced-and-compiled programs themselves
     if _CACHE_COUNTER is None:
         _CACHE_COUNTER = CacheCounter()
     return _CACHE_COUNTER.counts
+
+
+def cache_counts() -> dict | None:
+    """This process's counts so far: JAX's cache (``hits``, ``written``, ``saved_s``) and the
+    stored executables (``executables_loaded``, ``executables_stored``); None when off."""
+    from demoppo_jax import executables
+
+    if _CACHE_COUNTER is None or executables.directory() is None:
+        return None
+    return {**_CACHE_COUNTER.counts,
+            **{f"executables_{k}": v for k, v in executables.COUNTS.items()}}  # fmt: skip
 
 
 def load_demo_frames(config: TrainConfig, env, info: dict | None = None):

@@ -26,6 +26,7 @@ from demoppo_jax.config import flatten
 from demoppo_jax.experiments import schema
 from demoppo_jax.experiments.common import (
     UserError,
+    cache_counts,
     fail,
     load_demo_frames,
     protect_stdout,
@@ -204,8 +205,8 @@ class RunSession:
         if self.cfg.resume:
             self.cfg = resolve_resume(self.cfg, self.overrides)
         set_precision(self.cfg.matmul_precision)
-        self.cache = use_compilation_cache(self.cfg.get("compilation_cache_dir"))
-        self.cache_start = dict(self.cache) if self.cache else None
+        use_compilation_cache(self.cfg.get("compilation_cache_dir"))
+        self.cache_start = cache_counts()
         self.limit = self.cfg.get("time_limit_s")
         if self.limit is not None and not self.limit > 0:
             raise UserError(
@@ -459,7 +460,7 @@ class RunSession:
 
     def summary(self) -> dict:
         """summary.json's content."""
-        last, cache = self.last, self.cache
+        last, cache = self.last, cache_counts()
         return {
             "run_dir": str(self.run_dir.absolute()),
             "env": self.config.env,
@@ -509,7 +510,11 @@ class RunSession:
             f"{'learning_curve.png, ' if png else ''}tb/, summary.json)"
         )
         c = summary["compilation_cache"]
-        how = f"; compilation cache: {c['hits']} loaded, {c['written']} written" if c else ""
+        how = ""
+        if c:
+            how = (f"; compilation cache: {c['hits']} loaded, {c['written']} written; "
+                   f"stored executables: {c['executables_loaded']} loaded, "
+                   f"{c['executables_stored']} new")  # fmt: skip
         if self.first_chunk_s is not None:
             print(f"first chunk after {self.first_chunk_s:.1f} s (compile included{how})")
         self._print_eval()

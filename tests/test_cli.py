@@ -195,9 +195,10 @@ def test_missing_default_demos_are_recorded_from_the_shipped_expert(
     assert ckpt.load_policy_params(d)[3]["epoch"] == 2  # separate D_p steps' state restores
 
 
-def test_second_start_loads_the_compilation_cache(tmp_path):
-    """Two processes, one cache directory: the first writes the compiled programs, the second
-    (an identical run) loads them and compiles none that the first wrote."""
+def test_second_start_and_resume_load_their_programs(tmp_path):
+    """Three processes, one cache directory: the first compiles and stores its programs; an
+    identical run and a resume of the first load them (stored executables: no tracing, no
+    compile); the identical run compiles nothing at all."""
     cache = tmp_path / "xla"
     args = [a for a in BASE if not a.startswith("compilation_cache_dir")]
     args += ["total_steps=64", f"compilation_cache_dir={cache}"]
@@ -206,14 +207,20 @@ def test_second_start_loads_the_compilation_cache(tmp_path):
     # program near that threshold would otherwise be written by whichever start compiled it slower
     env = {**os.environ, "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
     seen = []
-    for i in range(2):
-        d = tmp_path / f"run{i}"
-        cmd = [sys.executable, "-m", "experiments.run", *args, f"logging.run_dir={d}"]
+    runs = [[f"logging.run_dir={tmp_path / 'run0'}"], [f"logging.run_dir={tmp_path / 'run1'}"],
+            [f"resume={tmp_path / 'run0'}", "total_steps=96"]]  # fmt: skip
+    for extra, d in zip(runs, ("run0", "run1", "run0")):
+        cmd = [sys.executable, "-m", "experiments.run", *args, *extra]
         subprocess.run(cmd, cwd=repo, env=env, check=True, capture_output=True, timeout=900)
-        seen.append(json.loads((d / "summary.json").read_text())["compilation_cache"])
-    assert seen[0]["dir"] == str(cache) and seen[0]["hits"] == 0 and seen[0]["written"] >= 1
-    assert seen[1]["written"] == 0 and seen[1]["hits"] >= seen[0]["written"], seen
-    assert seen[1]["saved_s"] > 0
+        seen.append(json.loads((tmp_path / d / "summary.json").read_text())["compilation_cache"])
+    first, second, resumed = seen
+    assert first["dir"] == str(cache) and first["hits"] == 0 and first["written"] >= 1
+    # init, chunk and eval; a resume restores its state instead of running init
+    assert first["executables_stored"] == 3 and first["executables_loaded"] == 0, first
+    assert second["executables_loaded"] == 3 and second["executables_stored"] == 0, second
+    assert resumed["executables_loaded"] == 2 and resumed["executables_stored"] == 0, resumed
+    assert second["written"] == 0 and second["hits"] >= 1, second  # (a resume also compiles
+    # the restore's small programs, which the first start never ran)
 
 
 def test_a_restored_state_lowers_to_the_fresh_states_programs(full_run):
