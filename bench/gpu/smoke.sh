@@ -1,6 +1,6 @@
 # GPU smoke on the image's own CUDA JAX (0.11.x; the CPU suite runs on 0.10.x): README's GPU
 # command for a short time (its time to the first chunk, compile included), the same run resumed
-# through the persistent compilation cache (its second start), the quickstart's run (PPO and DemoPPO
+# from its stored executables (its second start: no trace, no compile), the quickstart's run (PPO and DemoPPO
 # on hopper with the shipped demonstrations), then the algorithm tests on the GPU (pytest carried in
 # .whl: ../shared/device/fetch-wheels.sh pytest pluggy iniconfig pygments packaging).
 #   usage: bash bench/gpu/smoke.sh            # ~5 minutes; $OUT/smoke.log, $OUT/smoke-*.json
@@ -24,5 +24,5 @@ run quickstart 'lfd_sweep=[0,0.4]' total_steps=8000 logging.run_dir=$S/quickstar
 t0=$SECONDS
 timeout ${PT:-200} python3 -m pytest -q -p no:cacheprovider tests/test_losses.py tests/test_gae.py \
   tests/test_kmeans.py tests/test_lfd.py tests/test_guidance.py tests/test_config_defaults.py \
-  tests/test_train_probe.py 2>&1 | grep -v -i -e warp -e "warn" | tail -30 | tee -a $LOG
+  tests/test_train_probe.py tests/test_executables.py 2>&1 | grep -v -i -e warp -e "warn" | tail -30 | tee -a $LOG
 echo "=== pytest: exit ${PIPESTATUS[0]} after $((SECONDS - t0)) s" | tee -a $LOG
