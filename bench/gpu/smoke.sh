@@ -1,8 +1,9 @@
 # GPU smoke on the image's own CUDA JAX (0.11.x; the CPU suite runs on 0.10.x): README's GPU
 # command for a short time (its time to the first chunk, compile included), the same run resumed
-# from its stored executables (its second start: no trace, no compile), the quickstart's run (PPO and DemoPPO
-# on hopper with the shipped demonstrations), then the algorithm tests on the GPU (pytest carried in
-# .whl: ../shared/device/fetch-wheels.sh pytest pluggy iniconfig pygments packaging).
+# from its stored executables (its second start: no trace, no compile), the quickstart's run
+# (PPO and DemoPPO on hopper with the shipped demonstrations), then the algorithm tests on the GPU
+# (pytest carried in .whl: ../shared/device/fetch-wheels.sh pytest pluggy iniconfig pygments
+# packaging).
 #   usage: bash bench/gpu/smoke.sh            # ~5 minutes; $OUT/smoke.log, $OUT/smoke-*.json
 #          PRELUDE=/dev/null ST=120 bash bench/gpu/smoke.sh   (a CPU dry run with the venv)
 source ${PRELUDE:-bench/gpu/prelude.sh}
