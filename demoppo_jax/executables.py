@@ -148,7 +148,8 @@ class Stored:
     """A jitted function whose compiled programs are read from / written to ``directory()``.
 
     Calls with tracers (``jax.eval_shape``, an enclosing ``jit``) and calls while the store is
-    off go to the jitted function; ``lower`` is the jitted function's.
+    off go to the jitted function; ``lower`` is the jitted function's; ``_cache_size()`` counts
+    both kinds of programs.
     """
 
     def __init__(self, jitted: Callable, name: str, fingerprint: str):
@@ -157,6 +158,10 @@ class Stored:
 
     def lower(self, *args, **kwargs):
         return self.jitted.lower(*args, **kwargs)
+
+    def _cache_size(self) -> int:
+        """Programs compiled or loaded so far (the jitted function's and the stored ones)."""
+        return self.jitted._cache_size() + len(self._compiled)
 
     def __call__(self, *args):
         if _DIR is None:

@@ -40,7 +40,7 @@ def test_a_stored_program_is_loaded_and_gives_the_same_result(store):
     h = executables.Stored(jax.jit(lambda x: jnp.cumsum(x) * 3), "t", "other")
     np.testing.assert_array_equal(h(x), jnp.cumsum(x) * 3)
     np.testing.assert_array_equal(g(jnp.arange(3)), jnp.cumsum(jnp.arange(3)) * 2)
-    assert len(_files(store)) == 3
+    assert len(_files(store)) == 3 and g._cache_size() == 2  # one program per signature
 
 
 def test_a_corrupt_file_is_replaced_not_used(store):
