@@ -173,6 +173,19 @@ class Stored:
             self._compiled[sig] = self._load_or_compile(sig, args)
         return self._compiled[sig](*args)
 
+    def out_shapes(self, *args):
+        """The outputs' shapes and dtypes (``jax.ShapeDtypeStruct``, no sharding) from the
+        stored program for ``args``, without tracing; None when none is stored."""
+        sig = None if _DIR is None else _signature(args)
+        if sig is None:
+            return None
+        if sig not in self._compiled:
+            if not (self._path(sig).exists() and _prepare_load()):
+                return None
+            self._compiled[sig] = self._load_or_compile(sig, args)
+        out = self._compiled[sig].out_info
+        return jax.tree.map(lambda a: jax.ShapeDtypeStruct(a.shape, a.dtype), out)
+
     def _path(self, sig: str) -> Path:
         key = "\n".join((self.name, self.fingerprint, sig, _environment()))
         return _DIR / f"{self.name}-{hashlib.sha256(key.encode()).hexdigest()[:32]}.pkl"

@@ -459,7 +459,18 @@ class Trainer:
             return jitted(keys, ratios, self.run_hparams() if hparams is None else hparams,
                           self.demos)  # fmt: skip
 
+        init_runs.stored = jitted
         return init_runs
+
+    def abstract_state(self):
+        """The batched state's shapes and dtypes (``jax.eval_shape`` of ``init_runs``): read from
+        the stored init program when there is one (no tracing), else traced."""
+        keys, ratios = self.run_keys(), self.run_ratios()
+        if self.mesh is None:
+            out = self.init_runs.stored.out_shapes(keys, ratios, self.run_hparams(), self.demos)
+            if out is not None:
+                return out
+        return jax.eval_shape(self.init_runs, keys, ratios)
 
     def train_runs(self):
         """Trains every run (seeds x ratios) to the end in one program: (state, metrics [R, E])."""

@@ -264,8 +264,7 @@ class RunSession:
             raise UserError(str(e)) from None
 
     def _abstract_state(self):
-        t = self.trainer
-        return jax.eval_shape(t.init_runs, t.run_keys(), t.run_ratios())
+        return self.trainer.abstract_state()
 
     def load_warm_start(self) -> None:
         """init_from=: the saved networks (a resumed run restores its own instead)."""

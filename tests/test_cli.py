@@ -215,10 +215,10 @@ def test_second_start_and_resume_load_their_programs(tmp_path):
         seen.append(json.loads((tmp_path / d / "summary.json").read_text())["compilation_cache"])
     first, second, resumed = seen
     assert first["dir"] == str(cache) and first["hits"] == 0 and first["written"] >= 1
-    # init, chunk and eval; a resume restores its state instead of running init
-    assert first["executables_stored"] == 3 and first["executables_loaded"] == 0, first
-    assert second["executables_loaded"] == 3 and second["executables_stored"] == 0, second
-    assert resumed["executables_loaded"] == 2 and resumed["executables_stored"] == 0, resumed
+    # init, chunk and eval; a resume reads its state's shapes from the stored init program
+    for s in (first, second, resumed):
+        assert s["executables_stored" if s is first else "executables_loaded"] == 3, s
+        assert s["executables_loaded" if s is first else "executables_stored"] == 0, s
     assert second["written"] == 0 and second["hits"] >= 1, second  # (a resume also compiles
     # the restore's small programs, which the first start never ran)
 

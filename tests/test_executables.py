@@ -43,6 +43,20 @@ def test_a_stored_program_is_loaded_and_gives_the_same_result(store):
     assert len(_files(store)) == 3 and g._cache_size() == 2  # one program per signature
 
 
+def test_output_shapes_come_from_the_stored_program(store):
+    fn = lambda x: {"a": x * 2, "n": jnp.sum(x > 0)}  # noqa: E731
+    f = executables.Stored(jax.jit(fn), "t", "shapes")
+    x = jnp.arange(4.0)
+    assert f.out_shapes(x) is None  # nothing stored yet: the caller traces
+    f(x)
+    g = executables.Stored(jax.jit(fn), "t", "shapes")
+    out = g.out_shapes(x)
+    assert jax.tree.structure(out) == jax.tree.structure(jax.eval_shape(fn, x))
+    assert [(a.shape, a.dtype, a.sharding) for a in jax.tree.leaves(out)] == [
+        (b.shape, b.dtype, None) for b in jax.tree.leaves(jax.eval_shape(fn, x))
+    ]
+
+
 def test_a_corrupt_file_is_replaced_not_used(store):
     f = executables.Stored(jax.jit(lambda x: x + 1), "t", "fp")
     f(jnp.ones(2))
