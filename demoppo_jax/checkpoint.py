@@ -348,7 +348,7 @@ def saved_state_shape(config: TrainConfig, trainer):
     holds what the method keeps (separate-step Adam state, BC losses), so it is shaped by a
     trainer of ``config`` itself, given stand-in demo frames (``trainer`` is its LfD-free twin)."""
     if max(config.ratios) <= 0:
-        return jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
+        return trainer.abstract_state()
     import jax.numpy as jnp
 
     from demoppo_jax.guidance.base import DemoFrames
@@ -358,7 +358,7 @@ def saved_state_shape(config: TrainConfig, trainer):
     obs, one = jnp.zeros((1, env.observation_size)), jnp.zeros((1,))
     stand_in = DemoFrames(obs, obs, jnp.zeros((1, env.action_size)), one, one)
     lfd_trainer = make_train(config, demos=stand_in, env=env)
-    return jax.eval_shape(lfd_trainer.init_runs, lfd_trainer.run_keys(), lfd_trainer.run_ratios())
+    return lfd_trainer.abstract_state()
 
 
 def _without_lfd(config: TrainConfig) -> TrainConfig:

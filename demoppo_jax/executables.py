@@ -164,27 +164,28 @@ class Stored:
         return self.jitted._cache_size() + len(self._compiled)
 
     def __call__(self, *args):
-        if _DIR is None:
-            return self.jitted(*args)
-        sig = _signature(args)
-        if sig is None:
-            return self.jitted(*args)
-        if sig not in self._compiled:
-            self._compiled[sig] = self._load_or_compile(sig, args)
-        return self._compiled[sig](*args)
+        program = self._program(args)
+        return self.jitted(*args) if program is None else program(*args)
 
     def out_shapes(self, *args):
         """The outputs' shapes and dtypes (``jax.ShapeDtypeStruct``, no sharding) from the
         stored program for ``args``, without tracing; None when none is stored."""
+        program = self._program(args, compile_missing=False)
+        if program is None:
+            return None
+        return jax.tree.map(lambda a: jax.ShapeDtypeStruct(a.shape, a.dtype), program.out_info)
+
+    def _program(self, args, compile_missing: bool = True):
+        """The loaded or compiled program for ``args``; None while the store is off, for
+        tracers, and (``compile_missing=False``) when none is stored yet."""
         sig = None if _DIR is None else _signature(args)
         if sig is None:
             return None
         if sig not in self._compiled:
-            if not (self._path(sig).exists() and _prepare_load()):
+            if not compile_missing and not (self._path(sig).exists() and _prepare_load()):
                 return None
             self._compiled[sig] = self._load_or_compile(sig, args)
-        out = self._compiled[sig].out_info
-        return jax.tree.map(lambda a: jax.ShapeDtypeStruct(a.shape, a.dtype), out)
+        return self._compiled[sig]
 
     def _path(self, sig: str) -> Path:
         key = "\n".join((self.name, self.fingerprint, sig, _environment()))

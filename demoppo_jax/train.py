@@ -486,8 +486,7 @@ class Trainer:
         fn = jax.vmap(lambda ts, d: self.run_epochs(ts, d, n), in_axes=(0, None))
         if self.mesh is None:
             return self._stored(jax.jit(fn, donate_argnums=0), "chunk")
-        abstract = jax.eval_shape(self.init_runs, self.run_keys(), self.run_ratios())
-        shard = self.state_shardings(abstract)
+        shard = self.state_shardings(self.abstract_state())
         rep = NamedSharding(self.mesh, PartitionSpec())
         jitted = jax.jit(fn, in_shardings=(shard, rep), out_shardings=(shard, rep),
                          donate_argnums=0)  # fmt: skip

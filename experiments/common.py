@@ -205,21 +205,21 @@ class CacheCounter:
 _CACHE_COUNTER: CacheCounter | None = None
 
 
-def use_compilation_cache(path: str | None) -> dict | None:
+def use_compilation_cache(path: str | None) -> None:
     """Turns on JAX's persistent compilation cache in ``path`` (``~`` expanded; None: left as
     JAX has it, i.e. off unless ``JAX_COMPILATION_CACHE_DIR`` is set).
 
     A second start of the same program (a resumed run, another identical run) loads the compiled
     chunk from disk instead of compiling it; ``<path>/executables`` keeps the executables
-    themselves, so that such a start also skips tracing (``demoppo_jax.executables``). Returns
-    the live hit/miss counts of this process.
+    themselves, so that such a start also skips tracing (``demoppo_jax.executables``). The
+    counts: ``cache_counts()``.
     """
     global _CACHE_COUNTER
     from demoppo_jax import executables
 
     if path is None:
         executables.use(None)
-        return None
+        return
     d = Path(str(path)).expanduser()
     try:
         d.mkdir(parents=True, exist_ok=True)
@@ -240,7 +240,6 @@ def use_compilation_cache(path: str | None) -> dict | None:
     executables.use(d / "executables")  # the traced-and-compiled programs themselves
     if _CACHE_COUNTER is None:
         _CACHE_COUNTER = CacheCounter()
-    return _CACHE_COUNTER.counts
 
 
 def cache_counts() -> dict | None:
