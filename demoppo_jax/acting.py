@@ -54,12 +54,14 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
     return jax.lax.scan(step, env_state, jax.random.split(key, length))
 
 
-def evaluate(env, networks, policy_params, normalizer, key, num_envs: int, episode_length: int):
+def evaluate(env, networks, policy_params, normalizer, key, num_envs: int, episode_length: int,
+             initial=None):  # fmt: skip
     """Mean/std return of ``num_envs`` deterministic-policy episodes (no auto-reset used).
 
     ``env`` is a batched ``envs.TrainingEnv``; steps after an episode's first end are masked.
+    ``initial``: ``env.initial_states`` of the episodes' reset keys, computed elsewhere.
     """
-    state = env.reset(jax.random.split(key, num_envs))
+    state = env.reset(jax.random.split(key, num_envs), initial)
 
     def step(carry, _):
         state, ret, length, alive = carry

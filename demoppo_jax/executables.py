@@ -147,13 +147,15 @@ def _compile_afresh(lowered):
 class Stored:
     """A jitted function whose compiled programs are read from / written to ``directory()``.
 
-    Calls with tracers (``jax.eval_shape``, an enclosing ``jit``) and calls while the store is
-    off go to the jitted function; ``lower`` is the jitted function's; ``_cache_size()`` counts
-    both kinds of programs.
+    Calls with tracers (``jax.eval_shape``, an enclosing ``jit``) go to ``nested`` (the same
+    function jitted without top-level-only settings such as ``compiler_options``; default
+    ``jitted``), calls while the store is off to ``jitted``; ``lower`` is the jitted function's;
+    ``_cache_size()`` counts both kinds of programs.
     """
 
-    def __init__(self, jitted: Callable, name: str, fingerprint: str):
+    def __init__(self, jitted: Callable, name: str, fingerprint: str, nested=None):
         self.jitted, self.name, self.fingerprint = jitted, name, fingerprint
+        self.nested = jitted if nested is None else nested
         self._compiled: dict[str, Any] = {}
 
     def lower(self, *args, **kwargs):
@@ -161,9 +163,12 @@ class Stored:
 
     def _cache_size(self) -> int:
         """Programs compiled or loaded so far (the jitted function's and the stored ones)."""
-        return self.jitted._cache_size() + len(self._compiled)
+        nested = self.nested._cache_size() if self.nested is not self.jitted else 0
+        return self.jitted._cache_size() + nested + len(self._compiled)
 
     def __call__(self, *args):
+        if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(args)):
+            return self.nested(*args)
         program = self._program(args)
         return self.jitted(*args) if program is None else program(*args)
 

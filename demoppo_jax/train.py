@@ -88,6 +88,16 @@ def _keep_where(cond: jax.Array, old, new):
     return jax.tree.map(lambda o, n: jnp.where(cond, o, n), old, new)
 
 
+# CPU compile options for programs that run once (a plain init) or once per chunk for a few
+# milliseconds (the MJX reset): a start waits for their compile, not their run (hopper's reset
+# of 10 x 4 envs: 10.2 s -> 2.5 s to compile, 3 -> 11 ms to run; bench/results/compile-cpu/)
+CHEAP_CPU_COMPILE = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 0}
+
+
+def _cheap_compile() -> dict | None:
+    return CHEAP_CPU_COMPILE if jax.default_backend() == "cpu" else None
+
+
 def _optimizer(lr: float | jax.Array, max_grad_norm: float):
     # a traced (swept) step size enters as a constant schedule: same arithmetic as a float
     tx = optax.adam(lr if isinstance(lr, float) else (lambda _: lr))
@@ -107,17 +117,16 @@ class Trainer:
     guidance: guidance.Guidance
 
     # ----- pure, single-run functions ---------------------------------------------------
-    def init(
-        self, key: jax.Array, lfd_ratio: float | jax.Array | None = None, hparams=None
-    ) -> TrainingState:
-        """One run's state; ``hparams``: its swept settings (default: grid point 0's)."""
-        cfg = self.config.ppo
-        key, k_net, k_env = jax.random.split(key, 3)
+    def init(self, key: jax.Array, lfd_ratio: float | jax.Array | None = None, hparams=None,
+             initial=None) -> TrainingState:  # fmt: skip
+        """One run's state; ``hparams``: its swept settings (default: grid point 0's);
+        ``initial``: its envs' ``initial_states(env_keys(key))``, computed elsewhere."""
+        env_state = self.env.reset(self.env_keys(key), initial)
+        key, k_net, _ = jax.random.split(key, 3)
         pp, vp = self.networks.init(k_net)
         if hparams is None:
             hparams = {k: v[0] for k, v in self.run_hparams().items()}
         ptx, vtx = self._optimizers(hparams)
-        env_state = self.env.reset(jax.random.split(k_env, cfg.num_envs))
         ratio = self.config.lfd.ratio if lfd_ratio is None else lfd_ratio
         return TrainingState(
             policy_params=pp,
@@ -132,6 +141,10 @@ class Trainer:
             hparams=hparams,
             dp_opt_state=ptx.init(pp) if self._separate else None,
         )
+
+    def env_keys(self, key: jax.Array) -> jax.Array:
+        """The [num_envs, 2] reset keys of the run whose key is ``key``."""
+        return jax.random.split(jax.random.split(key, 3)[2], self.config.ppo.num_envs)
 
     @property
     def _separate(self) -> bool:
@@ -409,10 +422,10 @@ class Trainer:
         ts = self.pretrain(self.init(key, lfd_ratio, hparams), self.demos)
         return self.run_epochs(ts, self.demos, self.config.num_epochs)
 
-    def evaluate_one(self, policy_params, normalizer, key):
+    def evaluate_one(self, policy_params, normalizer, key, initial=None):
         return acting.evaluate(
             self.env, self.networks, policy_params, normalizer, key,
-            self.config.num_eval_envs, self.env.episode_length,
+            self.config.num_eval_envs, self.env.episode_length, initial,
         )  # fmt: skip
 
     # ----- batched, jitted entry points (runs axis first) -------------------------------
@@ -442,34 +455,64 @@ class Trainer:
         return out
 
     @functools.cached_property
-    def init_runs(self):
-        """jit: (keys [R], ratios [R][, hparams {key: [R]}]) -> batched state, pre-trained
-        when the method does (the demos enter as an argument, not a constant). Runs are
-        initialised with ``lax.map`` (sequentially): a vmapped orthogonal initialiser batches
-        LAPACK QR, which deadlocks jaxlib 0.10's CPU runtime for >= 6 runs on 2 cores."""
+    def initial_states(self):
+        """jit: reset keys [R, N, 2] -> the envs' (first states, reset pool), each [R, N, ...]:
+        the one compiled MJX reset that init and eval share (one program for N = num_envs =
+        num_eval_envs), instead of two MJX forwards inside each of their programs."""
+        fn = jax.vmap(self.env.initial_states)
+        return self._stored(jax.jit(fn, compiler_options=_cheap_compile()), "reset", jax.jit(fn))
 
-        def fn(keys, ratios, hparams, demos):
+    @functools.cached_property
+    def _init_env_keys(self):
+        return jax.jit(jax.vmap(self.env_keys))
+
+    @functools.cached_property
+    def _eval_env_keys(self):
+        n, e = self.config.num_runs, self.config.num_eval_envs
+        return jax.jit(lambda key: jax.vmap(lambda k: jax.random.split(k, e))(
+            jax.random.split(key, n)))  # fmt: skip
+
+    @functools.cached_property
+    def init_runs(self):
+        """(keys [R], ratios [R][, hparams {key: [R]}]) -> batched state, pre-trained when the
+        method does (the demos enter as an argument, not a constant): the shared reset
+        program (``initial_states``), then the init program (``init_runs.stored``; with a
+        mesh, one program that resets too). Runs are initialised with ``lax.map``
+        (sequentially): a vmapped orthogonal initialiser batches LAPACK QR, which deadlocks
+        jaxlib 0.10's CPU runtime for >= 6 runs on 2 cores."""
+
+        def fn(keys, ratios, hparams, demos, initial):
             state = jax.lax.map(lambda a: self.pretrain(self.init(*a), demos),
-                                (keys, ratios, hparams))  # fmt: skip
+                                (keys, ratios, hparams, initial))  # fmt: skip
             return jax.tree.map(strong, state)  # as a restored state is: no weak types
 
-        jitted = self._stored(jax.jit(fn, out_shardings=self._state_shardings(fn)), "init")
+        # BC pre-training runs thousands of SGD steps: compiled normally
+        cheap = None if self.guidance.pretrains() else _cheap_compile()
+        out = self._state_shardings(fn)
+        jitted = self._stored(jax.jit(fn, out_shardings=out, compiler_options=cheap), "init",
+                              jax.jit(fn, out_shardings=out))  # fmt: skip
 
         def init_runs(keys, ratios, hparams=None):
-            return jitted(keys, ratios, self.run_hparams() if hparams is None else hparams,
-                          self.demos)  # fmt: skip
+            hparams = self.run_hparams() if hparams is None else hparams
+            initial = None if self.mesh is not None else self.initial_states(
+                self._init_env_keys(keys))  # fmt: skip
+            return jitted(keys, ratios, hparams, self.demos, initial)
 
         init_runs.stored = jitted
         return init_runs
 
     def abstract_state(self):
         """The batched state's shapes and dtypes (``jax.eval_shape`` of ``init_runs``): read from
-        the stored init program when there is one (no tracing), else traced."""
+        the stored reset and init programs when there are (no tracing), else traced."""
         keys, ratios = self.run_keys(), self.run_ratios()
         if self.mesh is None:
-            out = self.init_runs.stored.out_shapes(keys, ratios, self.run_hparams(), self.demos)
-            if out is not None:
-                return out
+            env_keys = jax.eval_shape(self._init_env_keys, keys)  # nothing compiled here
+            initial = self.initial_states.out_shapes(env_keys)
+            if initial is not None:
+                out = self.init_runs.stored.out_shapes(keys, ratios, self.run_hparams(),
+                                                       self.demos, initial)  # fmt: skip
+                if out is not None:
+                    return out
         return jax.eval_shape(self.init_runs, keys, ratios)
 
     def train_runs(self):
@@ -494,15 +537,26 @@ class Trainer:
 
     @functools.cached_property
     def evaluate(self):
-        """jit(vmap(eval)): (batched state, key) -> metrics [R]."""
+        """(batched state, key) -> metrics [R]: the shared reset program, then the eval program
+        (``evaluate.stored``: jit(vmap(eval)); with a mesh, one program that resets too)."""
 
-        def fn(ts, key):
+        def fn(ts, key, initial):
             keys = jax.random.split(key, ts.epoch.shape[0])
-            return jax.vmap(self.evaluate_one)(ts.policy_params, ts.normalizer, keys)
+            return jax.vmap(self.evaluate_one)(ts.policy_params, ts.normalizer, keys, initial)
 
-        return self._stored(jax.jit(fn), "evaluate", eval_envs=True)
+        jitted = self._stored(jax.jit(fn), "evaluate", eval_envs=True)
 
-    def _stored(self, jitted, name: str, eval_envs: bool = False) -> executables.Stored:
+        def initial(key):
+            return None if self.mesh is not None else self.initial_states(self._eval_env_keys(key))
+
+        def evaluate(ts, key):
+            return jitted(ts, key, initial(key))
+
+        evaluate.stored = jitted
+        evaluate.lower = lambda ts, key: jitted.lower(ts, key, initial(key))
+        return evaluate
+
+    def _stored(self, jitted, name: str, nested=None, eval_envs=False) -> executables.Stored:
         """``jitted`` with its executables kept on disk (``executables``), keyed by the config
         (less what its program does not read: total_steps, and num_eval_envs outside eval) and
         the env's wrapper classes."""
@@ -513,13 +567,13 @@ class Trainer:
         while env is not None and len(kinds) < 16:
             kinds.append(f"{type(env).__module__}.{type(env).__qualname__}")
             env = getattr(env, "env", None)
-        return executables.Stored(jitted, name, repr((cfg, kinds)))
+        return executables.Stored(jitted, name, repr((cfg, kinds)), nested)
 
     def _state_shardings(self, fn):
         if self.mesh is None:
             return None
         abstract = jax.eval_shape(fn, self.run_keys(), self.run_ratios(), self.run_hparams(),
-                                  self.demos)  # fmt: skip
+                                  self.demos, None)  # fmt: skip
         return self.state_shardings(abstract)
 
     def state_shardings(self, abstract_state: TrainingState):

@@ -61,11 +61,15 @@ class TrainingEnv:
     def unwrapped(self) -> Env:
         return self.env
 
-    def _inner_reset(self, keys: jax.Array) -> State:
+    def inner_reset(self, keys: jax.Array) -> State:
+        """keys: [B, 2] -> the wrapped env's fresh states (no wrapper fields)."""
         return jax.tree.map(strong, jax.vmap(self.env.reset)(keys))
 
     def _pool(self, keys: jax.Array) -> dict:
-        rs = self._inner_reset(keys)
+        return self._as_pool(self.inner_reset(keys))
+
+    @staticmethod
+    def _as_pool(rs: State) -> dict:
         return {"pipeline_state": rs.pipeline_state, "obs": rs.obs, "info": rs.info}
 
     def refresh(self, state: State) -> State:
@@ -74,16 +78,25 @@ class TrainingEnv:
         info = dict(state.info, reset_rng=keys[:, 0], reset_pool=self._pool(keys[:, 1]))
         return state.replace(info=info)
 
-    def reset(self, keys: jax.Array) -> State:
-        """keys: [B, 2] -> batched State."""
-        keys = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
-        state = self._inner_reset(keys[:, 1])
+    def initial_states(self, keys: jax.Array) -> tuple[State, State]:
+        """keys: [B, 2] -> the (first states, reset pool) that ``reset(keys)`` starts from, from
+        one batched ``inner_reset`` of 2B envs (one MJX forward in the program, not two)."""
+        k = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
+        both = self.inner_reset(jnp.concatenate([k[:, 1], k[:, 2]]))
+        b = keys.shape[0]
+        return jax.tree.map(lambda x: x[:b], both), jax.tree.map(lambda x: x[b:], both)
+
+    def reset(self, keys: jax.Array, initial: tuple[State, State] | None = None) -> State:
+        """keys: [B, 2] -> batched State. ``initial``: ``initial_states(keys)``, when the caller
+        computed it in another program (the trainer's shared reset program)."""
+        state, pool = self.initial_states(keys) if initial is None else initial
+        rng = jax.vmap(lambda k: jax.random.split(k, 3)[0])(keys)
         b = keys.shape[0]
         zeros = jnp.zeros((b,), jnp.float32)
         info = dict(state.info)
         info.update(
-            reset_rng=keys[:, 0],
-            reset_pool=self._pool(keys[:, 2]),
+            reset_rng=rng,
+            reset_pool=self._as_pool(pool),
             steps=jnp.zeros((b,), jnp.int32),
             truncation=zeros,
             final_obs=state.obs,

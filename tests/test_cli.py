@@ -215,9 +215,10 @@ def test_second_start_and_resume_load_their_programs(tmp_path):
         seen.append(json.loads((tmp_path / d / "summary.json").read_text())["compilation_cache"])
     first, second, resumed = seen
     assert first["dir"] == str(cache) and first["hits"] == 0 and first["written"] >= 1
-    # init, chunk and eval; a resume reads its state's shapes from the stored init program
+    # the shared reset (num_envs = num_eval_envs), init, chunk and eval; a resume reads its
+    # state's shapes from the stored reset and init programs
     for s in (first, second, resumed):
-        assert s["executables_stored" if s is first else "executables_loaded"] == 3, s
+        assert s["executables_stored" if s is first else "executables_loaded"] == 4, s
         assert s["executables_loaded" if s is first else "executables_stored"] == 0, s
     assert second["written"] == 0 and second["hits"] >= 1, second  # (a resume also compiles
     # the restore's small programs, which the first start never ran)

@@ -226,3 +226,63 @@ def test_lfd_ratio_zero_compiles_plain_ppo(plain_small, reach_demos):
     assert trainer.demos is None
     state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
     assert trainer.chunk.lower(state, None).as_text() == plain_small[1]
+
+
+class _CountingReach:
+    """probe_reach that counts how often its ``reset`` is traced (vmap traces it once)."""
+
+    def __init__(self):
+        from demoppo_jax import envs
+
+        self.env, self.resets = envs.make("probe_reach"), 0
+
+    def reset(self, rng):
+        self.resets += 1
+        return self.env.reset(rng)
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
+
+
+def test_init_and_eval_share_one_reset_program():
+    """The MJX forward of a reset is the costliest part of a small program's compile: one
+    batched reset of 2B envs gives the first states and the pool, in one program that init and
+    eval share (num_eval_envs = num_envs), so neither their programs nor a second call trace
+    it again (four traces before); and those programs give what one fused program gives."""
+    from demoppo_jax import envs
+
+    counting = _CountingReach()
+    cfg = dataclasses.replace(SMALL, seeds=2, num_eval_envs=SMALL_PPO.num_envs)
+    t = make_train(cfg, env=envs.TrainingEnv(counting, EP_LEN))
+    counting.resets = 0  # (the wrapper traced it once for the observation size)
+    keys, ratios = t.run_keys(), t.run_ratios()
+    state = t.init_runs(keys, ratios)
+    ev = t.evaluate(state, jax.random.PRNGKey(3))
+    t.evaluate(state, jax.random.PRNGKey(4))
+    assert counting.resets == 1
+    assert t.initial_states._cache_size() == 1
+    fused_init = jax.jit(jax.vmap(lambda k, r: t.init(k, r)))(keys, ratios)
+    for a, b in zip(jax.tree.leaves(state), jax.tree.leaves(fused_init)):
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-7)
+    keys = jax.random.split(jax.random.PRNGKey(3), cfg.num_runs)
+    fused_ev = jax.jit(jax.vmap(t.evaluate_one))(state.policy_params, state.normalizer, keys)
+    for k in ev:
+        np.testing.assert_allclose(ev[k], fused_ev[k], rtol=1e-6)
+    assert counting.resets == 3  # the fused programs each traced it once more
+
+
+def test_initial_states_are_the_two_resets_of_reset_keys():
+    """``initial_states`` (one reset of 2B envs) gives ``reset``'s first states and pool as two
+    separate B-env resets of its keys' 2nd and 3rd splits would (the keys of earlier commits)."""
+    from demoppo_jax import envs
+
+    w = envs.TrainingEnv(envs.make("probe_reach"), EP_LEN)
+    keys = jax.random.split(jax.random.PRNGKey(5), 3)
+    first, pool = w.initial_states(keys)
+    k = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
+    np.testing.assert_array_equal(first.obs, w.inner_reset(k[:, 1]).obs)
+    np.testing.assert_array_equal(pool.obs, w.inner_reset(k[:, 2]).obs)
+    s = w.reset(keys)
+    np.testing.assert_array_equal(s.obs, first.obs)
+    np.testing.assert_array_equal(s.info["reset_pool"]["obs"], pool.obs)
+    np.testing.assert_array_equal(s.info["reset_rng"], k[:, 0])
