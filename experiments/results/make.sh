@@ -58,4 +58,5 @@ report $R/solver-budget/runs --out $R/solver-budget
 # guidance methods (seeds 100-104; 2-core CPU): hopper (same solver budget, 1 M steps), the
 # solver-budget PPO and calibrated DemoPPO beside DAPG (alone and after BC), BC init and PPO + BC;
 # ant (3 M steps), the fresh-seed PPO and calibrated DemoPPO beside DAPG (alone, after BC), BC init
+# and PPO + BC
 report $R/solver-budget/runs $R/baselines/runs $C/fresh-seeds/runs/ant-chosen-s100 --out $R/baselines
