@@ -90,7 +90,7 @@ def _keep_where(cond: jax.Array, old, new):
 
 # CPU compile options for programs that run once (a plain init) or once per chunk for a few
 # milliseconds (the MJX reset): a start waits for their compile, not their run (hopper's reset
-# of 10 x 4 envs: 10.2 s -> 2.5 s to compile, 3 -> 11 ms to run; bench/results/compile-cpu/)
+# of 10 x 4 envs: 18.6 s -> 5.3 s to compile, 5 -> 22 ms to run; bench/reset_compile.py)
 CHEAP_CPU_COMPILE = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 0}
 
 
