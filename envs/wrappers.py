@@ -55,6 +55,8 @@ class TrainingEnv:
         # |obs| above it counts as a diverged simulation; None: no check (diverged always 0)
         self.obs_limit = None if obs_limit is None else float(obs_limit)
         self.observation_size = traced_observation_size(env)
+        # one trace of the single env's reset and step per process, whichever program uses them
+        self._reset1, self._step1 = jax.jit(env.reset), jax.jit(env.step)
         self.action_size = env.action_size
 
     @property
@@ -63,7 +65,7 @@ class TrainingEnv:
 
     def inner_reset(self, keys: jax.Array) -> State:
         """keys: [B, 2] -> the wrapped env's fresh states (no wrapper fields)."""
-        return jax.tree.map(strong, jax.vmap(self.env.reset)(keys))
+        return jax.tree.map(strong, jax.vmap(self._reset1)(keys))
 
     def _pool(self, keys: jax.Array) -> dict:
         return self._as_pool(self.inner_reset(keys))
@@ -117,7 +119,7 @@ class TrainingEnv:
         prev_done = state.done
         inner_info = {k: v for k, v in state.info.items() if k not in own}
         with jax.named_scope("physics"):
-            nstate = jax.vmap(self.env.step)(state.replace(info=inner_info), action)
+            nstate = jax.vmap(self._step1)(state.replace(info=inner_info), action)
         nstate = jax.tree.map(strong, nstate)
         steps = state.info["steps"] + 1
         if self.obs_limit is None:

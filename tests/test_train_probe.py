@@ -229,16 +229,20 @@ def test_lfd_ratio_zero_compiles_plain_ppo(plain_small, reach_demos):
 
 
 class _CountingReach:
-    """probe_reach that counts how often its ``reset`` is traced (vmap traces it once)."""
+    """probe_reach that counts how often its ``reset`` and ``step`` are traced."""
 
     def __init__(self):
         from demoppo_jax import envs
 
-        self.env, self.resets = envs.make("probe_reach"), 0
+        self.env, self.resets, self.steps = envs.make("probe_reach"), 0, 0
 
     def reset(self, rng):
         self.resets += 1
         return self.env.reset(rng)
+
+    def step(self, state, action):
+        self.steps += 1
+        return self.env.step(state, action)
 
     def __getattr__(self, name):
         return getattr(self.env, name)
@@ -247,8 +251,9 @@ class _CountingReach:
 def test_init_and_eval_share_one_reset_program():
     """The MJX forward of a reset is the costliest part of a small program's compile: one
     batched reset of 2B envs gives the first states and the pool, in one program that init and
-    eval share (num_eval_envs = num_envs), so neither their programs nor a second call trace
-    it again (four traces before); and those programs give what one fused program gives."""
+    eval share (num_eval_envs = num_envs), so neither their programs nor a second call compile
+    it again; and those programs give what one fused program gives. The single env's reset and
+    step are traced once per process, whichever program uses them."""
     from demoppo_jax import envs
 
     counting = _CountingReach()
@@ -259,8 +264,7 @@ def test_init_and_eval_share_one_reset_program():
     state = t.init_runs(keys, ratios)
     ev = t.evaluate(state, jax.random.PRNGKey(3))
     t.evaluate(state, jax.random.PRNGKey(4))
-    assert counting.resets == 1
-    assert t.initial_states._cache_size() == 1
+    assert t.initial_states._cache_size() == 1 and t.evaluate.stored._cache_size() == 1
     fused_init = jax.jit(jax.vmap(lambda k, r: t.init(k, r)))(keys, ratios)
     for a, b in zip(jax.tree.leaves(state), jax.tree.leaves(fused_init)):
         np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-7)
@@ -268,7 +272,8 @@ def test_init_and_eval_share_one_reset_program():
     fused_ev = jax.jit(jax.vmap(t.evaluate_one))(state.policy_params, state.normalizer, keys)
     for k in ev:
         np.testing.assert_allclose(ev[k], fused_ev[k], rtol=1e-6)
-    assert counting.resets == 3  # the fused programs each traced it once more
+    t.chunk(state, None)
+    assert (counting.resets, counting.steps) == (1, 1)
 
 
 def test_initial_states_are_the_two_resets_of_reset_keys():
