@@ -46,6 +46,13 @@ def where_batch(mask: jax.Array, x: jax.Array, y: jax.Array) -> jax.Array:
     return jnp.where(mask.reshape(mask.shape + (1,) * (x.ndim - mask.ndim)), x, y)
 
 
+def _reset_keys(keys: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """``reset``'s keys [B, 2] -> the [B, 2] keys of (the reset pool's refreshes, the first
+    states, the first pool)."""
+    k = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
+    return k[:, 0], k[:, 1], k[:, 2]
+
+
 class TrainingEnv:
     """Batched env with episode limit, truncation and fresh-state auto-reset."""
 
@@ -83,8 +90,8 @@ class TrainingEnv:
     def initial_states(self, keys: jax.Array) -> tuple[State, State]:
         """keys: [B, 2] -> the (first states, reset pool) that ``reset(keys)`` starts from, from
         one batched ``inner_reset`` of 2B envs (one MJX forward in the program, not two)."""
-        k = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
-        both = self.inner_reset(jnp.concatenate([k[:, 1], k[:, 2]]))
+        _, k_first, k_pool = _reset_keys(keys)
+        both = self.inner_reset(jnp.concatenate([k_first, k_pool]))
         b = keys.shape[0]
         return jax.tree.map(lambda x: x[:b], both), jax.tree.map(lambda x: x[b:], both)
 
@@ -92,7 +99,7 @@ class TrainingEnv:
         """keys: [B, 2] -> batched State. ``initial``: ``initial_states(keys)``, when the caller
         computed it in another program (the trainer's shared reset program)."""
         state, pool = self.initial_states(keys) if initial is None else initial
-        rng = jax.vmap(lambda k: jax.random.split(k, 3)[0])(keys)
+        rng = _reset_keys(keys)[0]
         b = keys.shape[0]
         zeros = jnp.zeros((b,), jnp.float32)
         info = dict(state.info)
