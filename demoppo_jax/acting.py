@@ -54,6 +54,11 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
     return jax.lax.scan(step, env_state, jax.random.split(key, length))
 
 
+def episode_keys(key: jax.Array, num_envs: int) -> jax.Array:
+    """The reset keys [num_envs, 2] of ``evaluate``'s episodes."""
+    return jax.random.split(key, num_envs)
+
+
 def evaluate(env, networks, policy_params, normalizer, key, num_envs: int, episode_length: int,
              initial=None):  # fmt: skip
     """Mean/std return of ``num_envs`` deterministic-policy episodes (no auto-reset used).
@@ -61,7 +66,7 @@ def evaluate(env, networks, policy_params, normalizer, key, num_envs: int, episo
     ``env`` is a batched ``envs.TrainingEnv``; steps after an episode's first end are masked.
     ``initial``: ``env.initial_states`` of the episodes' reset keys, computed elsewhere.
     """
-    state = env.reset(jax.random.split(key, num_envs), initial)
+    state = env.reset(episode_keys(key, num_envs), initial)
 
     def step(carry, _):
         state, ret, length, alive = carry

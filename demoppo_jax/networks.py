@@ -11,6 +11,7 @@ state, so a saved policy is self-contained. Actions live in ``[-1, 1]``:
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Sequence
 
 import flax.linen as nn
@@ -19,7 +20,7 @@ import jax.numpy as jnp
 from brax.training.acme import running_statistics
 
 _ACTIVATIONS = {"tanh": nn.tanh, "relu": nn.relu, "swish": nn.swish, "elu": nn.elu}
-_LOG_2PI = jnp.log(2.0 * jnp.pi)
+_LOG_2PI = math.log(2.0 * math.pi)
 _TANH_EPS = 1e-6
 
 

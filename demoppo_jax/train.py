@@ -467,10 +467,15 @@ class Trainer:
         return jax.jit(jax.vmap(self.env_keys))
 
     @functools.cached_property
-    def _eval_env_keys(self):
-        n, e = self.config.num_runs, self.config.num_eval_envs
-        return jax.jit(lambda key: jax.vmap(lambda k: jax.random.split(k, e))(
-            jax.random.split(key, n)))  # fmt: skip
+    def _eval_keys(self):
+        """jit: key -> (the runs' eval keys [R, 2], their episodes' reset keys [R, E, 2])."""
+
+        def fn(key):
+            keys = jax.random.split(key, self.config.num_runs)
+            episode = functools.partial(acting.episode_keys, num_envs=self.config.num_eval_envs)
+            return keys, jax.vmap(episode)(keys)
+
+        return jax.jit(fn)
 
     @functools.cached_property
     def init_runs(self):
@@ -540,20 +545,21 @@ class Trainer:
         """(batched state, key) -> metrics [R]: the shared reset program, then the eval program
         (``evaluate.stored``: jit(vmap(eval)); with a mesh, one program that resets too)."""
 
-        def fn(ts, key, initial):
-            keys = jax.random.split(key, ts.epoch.shape[0])
+        def fn(ts, keys, initial):
             return jax.vmap(self.evaluate_one)(ts.policy_params, ts.normalizer, keys, initial)
 
         jitted = self._stored(jax.jit(fn), "evaluate", eval_envs=True)
 
-        def initial(key):
-            return None if self.mesh is not None else self.initial_states(self._eval_env_keys(key))
+        def args(ts, key):
+            keys, episode_keys = self._eval_keys(key)
+            initial = None if self.mesh is not None else self.initial_states(episode_keys)
+            return ts, keys, initial
 
         def evaluate(ts, key):
-            return jitted(ts, key, initial(key))
+            return jitted(*args(ts, key))
 
         evaluate.stored = jitted
-        evaluate.lower = lambda ts, key: jitted.lower(ts, key, initial(key))
+        evaluate.lower = lambda ts, key: jitted.lower(*args(ts, key))
         return evaluate
 
     def _stored(self, jitted, name: str, nested=None, eval_envs=False) -> executables.Stored:

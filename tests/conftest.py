@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import os
+
 import jax
 import jax.numpy as jnp
 import pytest
 
 from demoppo_jax.guidance import DemoFrames
+from demoppo_jax.train import CHEAP_CPU_COMPILE
+
+# The tests compile far more than they run: every program here (and in the subprocesses the
+# tests start, which inherit the flags) compiles with the trainer's cheap CPU options. Set
+# before any backend starts; the caller's own XLA_FLAGS come last, so they win.
+_CHEAP_FLAGS = " ".join(f"--{k}={str(v).lower()}" for k, v in CHEAP_CPU_COMPILE.items())
+os.environ["XLA_FLAGS"] = f"{_CHEAP_FLAGS} {os.environ.get('XLA_FLAGS', '')}".strip()
 
 
 def make_reach_demos(n: int = 256, size: int = 2, seed: int = 0) -> DemoFrames:

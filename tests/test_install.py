@@ -110,3 +110,16 @@ def test_no_code_imports_the_checkout_folder_names():
                 hits += [f"{f.relative_to(REPO)}: {m.group(0).strip()}"
                          for m in bad.finditer(f.read_text())]  # fmt: skip
     assert not hits, hits
+
+
+def test_importing_the_package_starts_no_backend():
+    """Importing every module leaves JAX's backends unstarted, so XLA_FLAGS or a platform set
+    after the import still apply (the test suite's cheap compile flags rely on it)."""
+    code = (
+        "import jax._src.xla_bridge as xb\n"
+        "import demoppo_jax.train, demoppo_jax.envs, demoppo_jax.demos, demoppo_jax.checkpoint\n"
+        "from demoppo_jax.experiments import run, report, evaluate, make_demos  # noqa: F401\n"
+        "assert not xb._backends, 'a backend started at import'\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]

@@ -153,8 +153,8 @@ def test_lfd_term_zero_mask_is_exactly_zero_and_loss_is_ppo():
     )(pp)
     assert np.array_equal(np.asarray(loss_dp), np.asarray(loss_ppo))
     assert float(m_dp["lfd/loss"]) == 0.0
-    for k, v in m_ppo.items():
-        assert np.array_equal(np.asarray(m_dp[k]), np.asarray(v)), k
+    for k, v in m_ppo.items():  # a metric's mean over the fused rows may round differently
+        np.testing.assert_allclose(m_dp[k], v, rtol=1e-6, err_msg=k)
     # ... and so are the gradients.
     jax.tree.map(lambda a, b: np.testing.assert_array_equal(a, b), g_dp, g_ppo)
 

@@ -16,7 +16,9 @@ SCRIPT = Path(__file__).parent / "scripts" / "two_devices.py"
 @pytest.mark.parametrize("ratio", [0.0, 0.25], ids=["ppo", "lfd"])
 def test_two_devices_match_one(ratio):
     env = dict(
-        os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu"
+        os.environ,
+        XLA_FLAGS=os.environ["XLA_FLAGS"] + " --xla_force_host_platform_device_count=2",
+        JAX_PLATFORMS="cpu",
     )
     out = subprocess.run([sys.executable, str(SCRIPT), str(ratio)], env=env, capture_output=True,
                          text=True, timeout=600)  # fmt: skip

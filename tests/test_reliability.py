@@ -311,6 +311,13 @@ def _finish(proc: subprocess.Popen, log: Path, timeout: float = 60) -> int:
         raise AssertionError(f"did not exit after the signal:\n{log.read_text()}") from None
 
 
+def _run(args: list[str], run_dir: Path, cache: Path, log: Path) -> dict:
+    """A whole run in a fresh process (exit 0); its summary.json."""
+    p = _spawn(args, cache, log)
+    assert _finish(p, log, timeout=300) == 0, log.read_text()
+    return json.loads((run_dir / "summary.json").read_text())
+
+
 def test_signals_and_kill9_lose_nothing_and_resume_exactly(base_run, compile_cache, tmp_path):
     d = tmp_path / "long"
     long_run = BASE + ["total_steps=100000000", f"logging.run_dir={d}"]  # would run for hours
@@ -350,13 +357,15 @@ def test_signals_and_kill9_lose_nothing_and_resume_exactly(base_run, compile_cac
     logged = [int(line.split(",", 1)[0]) for line in lines]
     assert last_ckpt > e2[-1] and 0 <= max(logged) - last_ckpt <= CHUNK, (last_ckpt, logged[-3:])
 
-    # resume to a fixed length == an uninterrupted run of that length (all columns, every epoch)
+    # resume to a fixed length == an uninterrupted run of that length (all columns, every epoch),
+    # every row from a fresh process as the interrupted ones (none from this test process)
     total = (last_ckpt + 2 * CHUNK) * STEPS_PER_EPOCH
-    s = _train([f"resume={d}", f"total_steps={total}"])
-    assert s["exit_code"] == 0 and s["epochs"] == last_ckpt + 2 * CHUNK
+    s = _run([f"resume={d}", f"total_steps={total}"], d, compile_cache, tmp_path / "d.log")
+    assert s["status"] == "done" and s["epochs"] == last_ckpt + 2 * CHUNK
     assert not [p for p in (d / "checkpoints").iterdir() if "orbax-checkpoint-tmp" in p.name]
     ref = tmp_path / "uninterrupted"
-    assert _train(BASE + [f"total_steps={total}", f"logging.run_dir={ref}"])["exit_code"] == 0
+    ref_args = BASE + [f"total_steps={total}", f"logging.run_dir={ref}"]
+    assert _run(ref_args, ref, compile_cache, tmp_path / "e.log")["status"] == "done"
     _same_rows(_rows(d), _rows(ref))
 
 

@@ -20,7 +20,9 @@ SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "scaling.py"
 def test_scaling_smoke(tmp_path):
     out_json = tmp_path / "scaling.json"
     env = dict(
-        os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu"
+        os.environ,
+        XLA_FLAGS=os.environ["XLA_FLAGS"] + " --xla_force_host_platform_device_count=2",
+        JAX_PLATFORMS="cpu",
     )
     cmd = [sys.executable, str(SCRIPT), "--tiny", "--env", "probe_reach", "--devices", "1,2",
            "--repeats", "2", "--json", str(out_json)]  # fmt: skip
