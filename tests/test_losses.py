@@ -145,16 +145,21 @@ def test_lfd_term_zero_mask_is_exactly_zero_and_loss_is_ppo():
     term, _ = jax.jit(lambda p: _lfd_term(p, norm, dp, net))(pp)
     assert float(term) == 0.0
     ploss = _jit_policy_loss(net, 0.2, 0.01)
+    # compiled with XLA's default CPU options, as a run compiles it (the suite's XLA_FLAGS change
+    # them, and without fusion emitters the entropy metric's mean rounds one ulp apart)
+    default = {"xla_cpu_use_fusion_emitters": True, "xla_backend_optimization_level": 3}
     (loss_dp, m_dp), g_dp = jax.jit(
-        lambda p, d: jax.value_and_grad(ploss, has_aux=True)(p, norm, batch, d)
+        lambda p, d: jax.value_and_grad(ploss, has_aux=True)(p, norm, batch, d),
+        compiler_options=default,
     )(pp, dp)
     (loss_ppo, m_ppo), g_ppo = jax.jit(
-        lambda p: jax.value_and_grad(ploss, has_aux=True)(p, norm, batch, None)
+        lambda p: jax.value_and_grad(ploss, has_aux=True)(p, norm, batch, None),
+        compiler_options=default,
     )(pp)
     assert np.array_equal(np.asarray(loss_dp), np.asarray(loss_ppo))
     assert float(m_dp["lfd/loss"]) == 0.0
-    for k, v in m_ppo.items():  # a metric's mean over the fused rows may round differently
-        np.testing.assert_allclose(m_dp[k], v, rtol=1e-6, err_msg=k)
+    for k, v in m_ppo.items():
+        assert np.array_equal(np.asarray(m_dp[k]), np.asarray(v)), k
     # ... and so are the gradients.
     jax.tree.map(lambda a, b: np.testing.assert_array_equal(a, b), g_dp, g_ppo)
 
