@@ -41,3 +41,11 @@ def reach_demos_factory():
 @pytest.fixture(scope="session")
 def reach_demos() -> DemoFrames:
     return make_reach_demos()
+
+
+@pytest.fixture(scope="session")
+def two_cpu_devices_env() -> dict:
+    """The environment of a subprocess that sees 2 forced host CPU devices (and the suite's
+    XLA_FLAGS)."""
+    flags = f"{os.environ['XLA_FLAGS']} --xla_force_host_platform_device_count=2"
+    return dict(os.environ, XLA_FLAGS=flags, JAX_PLATFORMS="cpu")

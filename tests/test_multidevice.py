@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -14,14 +13,9 @@ SCRIPT = Path(__file__).parent / "scripts" / "two_devices.py"
 
 
 @pytest.mark.parametrize("ratio", [0.0, 0.25], ids=["ppo", "lfd"])
-def test_two_devices_match_one(ratio):
-    env = dict(
-        os.environ,
-        XLA_FLAGS=os.environ["XLA_FLAGS"] + " --xla_force_host_platform_device_count=2",
-        JAX_PLATFORMS="cpu",
-    )
-    out = subprocess.run([sys.executable, str(SCRIPT), str(ratio)], env=env, capture_output=True,
-                         text=True, timeout=600)  # fmt: skip
+def test_two_devices_match_one(ratio, two_cpu_devices_env):
+    out = subprocess.run([sys.executable, str(SCRIPT), str(ratio)], env=two_cpu_devices_env,
+                         capture_output=True, text=True, timeout=600)  # fmt: skip
     assert out.returncode == 0, out.stderr[-3000:]
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert res["devices_2"] == [0, 1], res  # env state really sharded over both devices

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -17,16 +16,11 @@ from pathlib import Path
 SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "scaling.py"
 
 
-def test_scaling_smoke(tmp_path):
+def test_scaling_smoke(tmp_path, two_cpu_devices_env):
     out_json = tmp_path / "scaling.json"
-    env = dict(
-        os.environ,
-        XLA_FLAGS=os.environ["XLA_FLAGS"] + " --xla_force_host_platform_device_count=2",
-        JAX_PLATFORMS="cpu",
-    )
     cmd = [sys.executable, str(SCRIPT), "--tiny", "--env", "probe_reach", "--devices", "1,2",
            "--repeats", "2", "--json", str(out_json)]  # fmt: skip
-    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    out = subprocess.run(cmd, env=two_cpu_devices_env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
 
     # the table is printed last, one row per (lfd, devices)
