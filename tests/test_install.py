@@ -116,10 +116,14 @@ def test_importing_the_package_starts_no_backend():
     """Importing every module leaves JAX's backends unstarted, so XLA_FLAGS or a platform set
     after the import still apply (the test suite's cheap compile flags rely on it)."""
     code = (
-        "import jax._src.xla_bridge as xb\n"
+        "import os\n"
         "import demoppo_jax.train, demoppo_jax.envs, demoppo_jax.demos, demoppo_jax.checkpoint\n"
         "from demoppo_jax.experiments import run, report, evaluate, make_demos  # noqa: F401\n"
-        "assert not xb._backends, 'a backend started at import'\n"
+        "os.environ['XLA_FLAGS'] += ' --xla_force_host_platform_device_count=3'\n"
+        "import jax\n"
+        "assert jax.device_count() == 3, f'a backend started at import: {jax.devices()}'\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    env = dict(os.environ, JAX_PLATFORMS="cpu", XLA_FLAGS=os.environ.get("XLA_FLAGS", ""))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         env=env)  # fmt: skip
     assert out.returncode == 0, out.stderr[-3000:]
