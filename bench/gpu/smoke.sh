@@ -3,7 +3,7 @@
 # from its stored executables (its second start: no trace, no compile), the quickstart's run
 # (PPO and DemoPPO on hopper with the shipped demonstrations), then the algorithm tests on the GPU
 # (pytest carried in .whl: ../shared/device/fetch-wheels.sh pytest pluggy iniconfig pygments
-# packaging).
+# packaging pytest-xdist execnet pytest-timeout; without xdist the tests run in one process).
 #   usage: bash bench/gpu/smoke.sh            # ~5 minutes; $OUT/smoke.log, $OUT/smoke-*.json
 #          PRELUDE=/dev/null ST=120 bash bench/gpu/smoke.sh   (a CPU dry run with the venv)
 source ${PRELUDE:-bench/gpu/prelude.sh}
@@ -23,7 +23,9 @@ run ant env=ant preset=massive total_steps=50000000 time_limit_s=60 num_eval_env
 run ant-resumed resume=$S/ant time_limit_s=20 $Q
 run quickstart 'lfd_sweep=[0,0.4]' total_steps=8000 logging.run_dir=$S/quickstart $Q
 t0=$SECONDS
-timeout ${PT:-200} python3 -m pytest -q -p no:cacheprovider tests/test_losses.py tests/test_gae.py \
+# pyproject's addopts spread the tests over xdist workers; without xdist, one process
+python3 -c "import xdist" 2> /dev/null && XD="" || XD="-o addopts=-ra"
+timeout ${PT:-200} python3 -m pytest -q -p no:cacheprovider $XD tests/test_losses.py tests/test_gae.py \
   tests/test_kmeans.py tests/test_lfd.py tests/test_guidance.py tests/test_config_defaults.py \
   tests/test_train_probe.py tests/test_executables.py 2>&1 | grep -v -i -e warp -e "warn" | tail -30 | tee -a $LOG
 echo "=== pytest: exit ${PIPESTATUS[0]} after $((SECONDS - t0)) s" | tee -a $LOG
