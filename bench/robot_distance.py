@@ -24,12 +24,14 @@ ratio) with the task figures; default: run 0 only.
 default episode length; ``--scripted=safe_y=0.05,retreat_ahead=0.45`` sets its arguments.
 """
 
+import functools
 import sys
 
 import jax
 import numpy as np
 
 from demoppo_jax import checkpoint as ckpt
+from demoppo_jax.envs.wrappers import compiler_options
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 flags = dict((a.split("=", 1) + [""])[:2] for a in sys.argv[1:] if a.startswith("--"))
@@ -95,7 +97,7 @@ if name not in KEYS:
     sys.exit(f"robot_distance: env {name!r} is not a robot; valid: {', '.join(KEYS)}")
 
 
-@jax.jit
+@functools.partial(jax.jit, compiler_options=compiler_options(env))
 def roll(key, params):
     s0 = jax.vmap(env.reset)(jax.random.split(key, N))
 

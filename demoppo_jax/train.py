@@ -24,7 +24,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from demoppo_jax import acting, executables, guidance, losses
 from demoppo_jax import envs as envs_registry
 from demoppo_jax.config import CATEGORICAL, TrainConfig
-from demoppo_jax.envs.wrappers import strong
+from demoppo_jax.envs.wrappers import compiler_options, strong
 from demoppo_jax.gae import compute_gae, td_error
 from demoppo_jax.guidance.base import (
     DemoFrames,
@@ -532,13 +532,14 @@ class Trainer:
         """jit(vmap(scan(epoch))): (batched state, demos) -> (state, metrics [R, chunk])."""
         n = self.config.chunk_epochs
         fn = jax.vmap(lambda ts, d: self.run_epochs(ts, d, n), in_axes=(0, None))
+        options = compiler_options(self.env)
         if self.mesh is None:
-            return self._stored(jax.jit(fn, donate_argnums=0), "chunk")
+            return self._stored(jax.jit(fn, donate_argnums=0, compiler_options=options), "chunk",
+                                jax.jit(fn, donate_argnums=0))  # fmt: skip
         shard = self.state_shardings(self.abstract_state())
         rep = NamedSharding(self.mesh, PartitionSpec())
-        jitted = jax.jit(fn, in_shardings=(shard, rep), out_shardings=(shard, rep),
-                         donate_argnums=0)  # fmt: skip
-        return self._stored(jitted, "chunk")
+        kw = dict(in_shardings=(shard, rep), out_shardings=(shard, rep), donate_argnums=0)
+        return self._stored(jax.jit(fn, compiler_options=options, **kw), "chunk", jax.jit(fn, **kw))
 
     @functools.cached_property
     def evaluate(self):
@@ -548,7 +549,8 @@ class Trainer:
         def fn(ts, keys, initial):
             return jax.vmap(self.evaluate_one)(ts.policy_params, ts.normalizer, keys, initial)
 
-        jitted = self._stored(jax.jit(fn), "evaluate", eval_envs=True)
+        jitted = self._stored(jax.jit(fn, compiler_options=compiler_options(self.env)), "evaluate",
+                              jax.jit(fn), eval_envs=True)  # fmt: skip
 
         def args(ts, key):
             keys, episode_keys = self._eval_keys(key)

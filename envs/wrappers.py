@@ -40,6 +40,18 @@ def strong(x):
     return jnp.asarray(x, dtype=jnp.result_type(x)) if isinstance(x, jax.Array) else x
 
 
+def compiler_options(env) -> dict | None:
+    """XLA compile options for a top-level program that steps ``env``: the
+    ``CPU_COMPILER_OPTIONS`` of its class (or of an env it wraps) on a CPU backend, else None
+    (XLA's defaults)."""
+    while env is not None:
+        options = getattr(type(env), "CPU_COMPILER_OPTIONS", None)
+        if options is not None:
+            return dict(options) if jax.default_backend() == "cpu" else None
+        env = getattr(env, "env", None)
+    return None
+
+
 def where_batch(mask: jax.Array, x: jax.Array, y: jax.Array) -> jax.Array:
     """``x`` where ``mask`` else ``y``, row by row: ``mask`` [B] (or [B, ...]) is broadcast over
     the trailing axes of ``x`` [B, ...]."""

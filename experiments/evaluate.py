@@ -26,8 +26,11 @@ def render_episode(env, policy, key, steps: int, path: Path, width: int, height:
     import mujoco
 
     from demoppo_jax.envs import rendering
+    from demoppo_jax.envs.wrappers import compiler_options
 
-    reset, step = jax.jit(env.reset), jax.jit(env.step)
+    options = compiler_options(env)
+    reset = jax.jit(env.reset, compiler_options=options)
+    step = jax.jit(env.step, compiler_options=options)
     state = reset(key)
     # Envs that randomise the model per episode (jaka's button) provide the episode's model.
     model = env.mj_model_for(state) if hasattr(env, "mj_model_for") else _mj_model(env)
@@ -68,6 +71,7 @@ def evaluate(cfg) -> dict:
 
     from demoppo_jax import checkpoint as ckpt
     from demoppo_jax.acting import evaluate as eval_fn
+    from demoppo_jax.envs.wrappers import compiler_options
 
     set_precision("highest")
     run_dir = Path(cfg.checkpoint)
@@ -85,7 +89,8 @@ def evaluate(cfg) -> dict:
     policy = ckpt.policy_fn(trainer, pp, norm)
     env = trainer.env
     fn = jax.jit(
-        lambda k: eval_fn(env, trainer.networks, pp, norm, k, cfg.episodes, env.episode_length)
+        lambda k: eval_fn(env, trainer.networks, pp, norm, k, cfg.episodes, env.episode_length),
+        compiler_options=compiler_options(env),
     )
     m = jax.device_get(fn(jax.random.PRNGKey(cfg.seed)))
     out = {k: float(np.asarray(v)) for k, v in m.items()}

@@ -291,3 +291,29 @@ def test_initial_states_are_the_two_resets_of_reset_keys():
     np.testing.assert_array_equal(s.obs, first.obs)
     np.testing.assert_array_equal(s.info["reset_pool"]["obs"], pool.obs)
     np.testing.assert_array_equal(s.info["reset_rng"], k[:, 0])
+
+
+def test_an_envs_cpu_compiler_options_reach_every_program_that_steps_it():
+    """An env class's ``CPU_COMPILER_OPTIONS`` (JAKA's: no fusion emitters) are what the chunk,
+    eval and demo-recording programs compile with, through any wrapper; other envs get None
+    (XLA's defaults). A made-up option makes XLA name it, so each program shows it passed it."""
+    from demoppo_jax import envs, recording
+    from demoppo_jax.envs.probe import ProbeReach
+
+    class OptionReach(ProbeReach):
+        CPU_COMPILER_OPTIONS = {"xla_no_such_option_here": True}
+
+    inner = OptionReach()
+    wrapped = envs.TrainingEnv(inner, EP_LEN)
+    assert envs.compiler_options(wrapped) == {"xla_no_such_option_here": True}
+    assert envs.compiler_options(envs.make("probe_reach")) is None
+    assert envs.compiler_options(envs.make("jaka")) == {"xla_cpu_use_fusion_emitters": False}
+    t = make_train(dataclasses.replace(SMALL, num_eval_envs=SMALL_PPO.num_envs), env=wrapped)
+    state = t.init_runs(t.run_keys(), t.run_ratios())  # reset and init: the cheap options
+    with pytest.raises(Exception, match="xla_no_such_option_here"):
+        t.chunk(state, None)
+    with pytest.raises(Exception, match="xla_no_such_option_here"):
+        t.evaluate(state, jax.random.PRNGKey(0))
+    rollout = recording._make_rollout(inner, lambda obs, k: obs, EP_LEN, inner.action_size)
+    with pytest.raises(Exception, match="xla_no_such_option_here"):
+        rollout(jax.random.split(jax.random.PRNGKey(0), 2), jax.random.PRNGKey(1))

@@ -148,6 +148,11 @@ def reward_terms(
 class JakaPressButton(Env):
     """Press the button with the JAKA Zu 7, never touching the moving obstacle (MJX backend)."""
 
+    # XLA's CPU fusion emitters make MJX's kinematics along this arm's 7-body chain cost
+    # exponentially more with depth: without them a physics step of 16 envs takes 0.32 ms, not
+    # 13.3 ms (docs/perf-notes.md). Other envs keep XLA's defaults (hopper, ant train faster so).
+    CPU_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+
     def __init__(self, *, xml_path: str | None = None, **overrides: Any):
         """``overrides``: keys of ``default_config()`` (where each default and its meaning are),
         ``episode_length`` excepted (``envs.make`` hands it to the wrappers)."""
