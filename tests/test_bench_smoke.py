@@ -110,3 +110,17 @@ def test_brax_shape_matches_brax_epoch():
     assert (hum.num_envs, hum.unroll_length, hum.num_minibatches, hum.updates) == (2048, 160, 32, 8)
     small = ant.with_num_envs(1024)
     assert small.unroll_length == 80 and small.brax_batch_size == 512
+
+
+def test_cpu_fusion_bench_times_both_compiles(capsys):
+    """``bench/cpu_fusion.py``'s plumbing: a 2-body chain, both compiles, one table row."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    spec = importlib.util.spec_from_file_location(
+        "bench_cpu_fusion", ROOT / "bench" / "cpu_fusion.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rows = mod.main(["--depths", "2", "--envs", "", "--steps", "2", "--num-envs", "2"])
+    assert [r["what"] for r in rows] == ["kinematics, 2-body hinge chain"]
+    assert rows[0]["ms_default"] > 0 and rows[0]["ms_without"] > 0
+    assert "no fusion emitters" in capsys.readouterr().out
