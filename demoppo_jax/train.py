@@ -532,14 +532,12 @@ class Trainer:
         """jit(vmap(scan(epoch))): (batched state, demos) -> (state, metrics [R, chunk])."""
         n = self.config.chunk_epochs
         fn = jax.vmap(lambda ts, d: self.run_epochs(ts, d, n), in_axes=(0, None))
-        options = compiler_options(self.env)
-        if self.mesh is None:
-            return self._stored(jax.jit(fn, donate_argnums=0, compiler_options=options), "chunk",
-                                jax.jit(fn, donate_argnums=0))  # fmt: skip
-        shard = self.state_shardings(self.abstract_state())
-        rep = NamedSharding(self.mesh, PartitionSpec())
-        kw = dict(in_shardings=(shard, rep), out_shardings=(shard, rep), donate_argnums=0)
-        return self._stored(jax.jit(fn, compiler_options=options, **kw), "chunk", jax.jit(fn, **kw))
+        kw = dict(donate_argnums=0)
+        if self.mesh is not None:
+            shard = self.state_shardings(self.abstract_state())
+            rep = NamedSharding(self.mesh, PartitionSpec())
+            kw.update(in_shardings=(shard, rep), out_shardings=(shard, rep))
+        return self._with_env_options(fn, "chunk", **kw)
 
     @functools.cached_property
     def evaluate(self):
@@ -549,8 +547,7 @@ class Trainer:
         def fn(ts, keys, initial):
             return jax.vmap(self.evaluate_one)(ts.policy_params, ts.normalizer, keys, initial)
 
-        jitted = self._stored(jax.jit(fn, compiler_options=compiler_options(self.env)), "evaluate",
-                              jax.jit(fn), eval_envs=True)  # fmt: skip
+        jitted = self._with_env_options(fn, "evaluate", eval_envs=True)
 
         def args(ts, key):
             keys, episode_keys = self._eval_keys(key)
@@ -563,6 +560,14 @@ class Trainer:
         evaluate.stored = jitted
         evaluate.lower = lambda ts, key: jitted.lower(*args(ts, key))
         return evaluate
+
+    def _with_env_options(self, fn, name: str, eval_envs=False, **jit_kw) -> executables.Stored:
+        """``_stored(jit(fn))`` compiled with the env's ``compiler_options`` (nested calls go to
+        a plain jit: compile options are top-level only)."""
+        options = compiler_options(self.env)
+        nested = None if options is None else jax.jit(fn, **jit_kw)
+        jitted = jax.jit(fn, compiler_options=options, **jit_kw)
+        return self._stored(jitted, name, nested, eval_envs=eval_envs)
 
     def _stored(self, jitted, name: str, nested=None, eval_envs=False) -> executables.Stored:
         """``jitted`` with its executables kept on disk (``executables``), keyed by the config
