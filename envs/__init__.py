@@ -12,4 +12,7 @@ from demoppo_jax.envs import swimmer as _swimmer  # noqa: F401,E402
 from demoppo_jax.envs.registry import default_config, make, names, register, resolve_config, spec
 from demoppo_jax.envs.wrappers import TrainingEnv, compiler_options
 
-__all__ = ["TrainingEnv", "compiler_options", "default_config", "make", "names", "register", "resolve_config", "spec"]
+__all__ = [
+    "TrainingEnv", "compiler_options", "default_config", "make", "names", "register",
+    "resolve_config", "spec",
+]  # fmt: skip
