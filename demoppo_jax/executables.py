@@ -133,12 +133,16 @@ def _compile_afresh(lowered):
     """Compiles without JAX's persistent cache: a CPU executable that came from that cache
     serialises without its kernels (loading it fails: "Function ..._fusion not found")."""
     from jax.experimental.compilation_cache import compilation_cache as cc
+    from jax.extend.backend import clear_in_memory_compilation_cache
 
     was = jax.config.jax_enable_compilation_cache
     jax.config.update("jax_enable_compilation_cache", False)
     cc.reset_cache()  # the cache decides once whether it is used; make it look again
+    # this process may already hold the program from that cache (an earlier compile of the
+    # same lowering): skip JAX's in-memory copies too ({} options: not the lowering's own)
+    clear_in_memory_compilation_cache()
     try:
-        return lowered.compile()
+        return lowered.compile(compiler_options={})
     finally:
         jax.config.update("jax_enable_compilation_cache", was)
         cc.reset_cache()

@@ -11,6 +11,8 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -124,3 +126,35 @@ def test_cpu_fusion_bench_times_both_compiles(capsys):
     assert [r["what"] for r in rows] == ["kinematics, 2-body hinge chain"]
     assert rows[0]["ms_default"] > 0 and rows[0]["ms_without"] > 0
     assert "no fusion emitters" in capsys.readouterr().out
+
+
+@pytest.mark.timeout(300)
+def test_a_programs_second_compile_from_jaxs_cache_stores_a_runnable_executable(tmp_path):
+    """The benchmark compiles the chunk ahead of time before calling it: when that compile is a
+    hit in JAX's persistent cache (another process wrote it), the stored executable must still
+    be compiled afresh, or the next process loads one without its kernels ("Function
+    iota_convert_fusion not found")."""
+    bench = ROOT / "bench" / "throughput.py"
+    script = (
+        "import sys, importlib.util\n"
+        "from demoppo_jax.experiments.common import use_compilation_cache\n"
+        "use_compilation_cache(sys.argv[1])\n"
+        f"spec = importlib.util.spec_from_file_location('bt', {str(bench)!r})\n"
+        "bt = importlib.util.module_from_spec(spec); sys.modules['bt'] = bt\n"
+        "spec.loader.exec_module(bt)\n"
+        "rows = bt.main(['--env', 'probe_reach', '--preset', 'tiny', '--repeats', '1',\n"
+        "                '--parts', 'ours'])['results']\n"
+        "assert not [r for r in rows if 'error' in r], rows\n"
+    )  # fmt: skip
+    cache = tmp_path / "xla"
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", script, str(cache)], capture_output=True,
+                             text=True, timeout=280)  # fmt: skip
+        assert out.returncode == 0, out.stderr[-3000:]
+
+    run()  # compiles: JAX's cache and the stored executables are written
+    shutil.rmtree(cache / "executables")  # JAX's cache still holds the chunk
+    run()  # its AOT compile is a hit in JAX's cache; the chunk is stored again
+    assert list((cache / "executables").glob("chunk-*.pkl"))
+    run()  # loads that stored chunk and runs it
