@@ -7,6 +7,7 @@ Per arm body: the share of episodes in which it touches the obstacle and its con
 the contact steps spent while the button is held down. Default policy: the shipped GPU one.
 """
 
+import functools
 import sys
 
 import jax
@@ -15,6 +16,7 @@ import numpy as np
 
 from demoppo_jax import checkpoint as ckpt
 from demoppo_jax.envs.jaka.press_button import _contact
+from demoppo_jax.envs.wrappers import compiler_options
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 flags = dict((a.split("=", 1) + [""])[:2] for a in sys.argv[1:] if a.startswith("--"))
@@ -40,7 +42,7 @@ def touched_bodies(data):
     return jnp.zeros((m.nbody,)).at[body].max(hit.astype(jnp.float32))
 
 
-@jax.jit
+@functools.partial(jax.jit, compiler_options=compiler_options(env))  # JAKA's CPU options
 def rollout(keys):
     state = jax.vmap(env.reset)(keys)
 

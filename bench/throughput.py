@@ -226,7 +226,7 @@ def resolve_env(name: str, overrides: dict | None = None):
 # (a) raw stepping
 
 
-def _scan_steps(step_fn, action_shape: tuple[int, ...], length: int):
+def _scan_steps(step_fn, action_shape: tuple[int, ...], length: int, options=None):
     from demoppo_jax.envs.wrappers import strong
 
     def run(state, key):
@@ -237,7 +237,7 @@ def _scan_steps(step_fn, action_shape: tuple[int, ...], length: int):
         state, _ = jax.lax.scan(body, state, jax.random.split(key, length))
         return state
 
-    return jax.jit(run, donate_argnums=0)
+    return jax.jit(run, donate_argnums=0, compiler_options=options)
 
 
 RAW_MODES = {
@@ -257,19 +257,21 @@ def prepare_raw(env, name: str, shape: Shape, repeats: int, mode: str, episode_l
 
     n, t, a = shape.num_envs, shape.raw_unroll, env.action_size
     keys = jax.random.split(jax.random.PRNGKey(0), n)
+    opts = envs.compiler_options(env)  # what the trainer compiles this env's programs with
+    jit = functools.partial(jax.jit, compiler_options=opts)
     if mode == "raw":
-        state = jax.jit(lambda k: jax.tree.map(strong, jax.vmap(env.reset)(k)))(keys)
+        state = jit(lambda k: jax.tree.map(strong, jax.vmap(env.reset)(k)))(keys)
         step_fn, action_shape = jax.vmap(env.step), (n, a)
     else:
         benv = envs.TrainingEnv(env, episode_length)
         if mode == "wrapped":
-            state = jax.jit(benv.reset)(keys)
+            state = jit(benv.reset)(keys)
             step_fn, action_shape = benv.step, (n, a)
         else:
-            state = jax.jit(jax.vmap(benv.reset))(keys[None])
+            state = jit(jax.vmap(benv.reset))(keys[None])
             step_fn, action_shape = jax.vmap(benv.step), (1, n, a)
     _block(state)
-    fn = _scan_steps(step_fn, action_shape, t)
+    fn = _scan_steps(step_fn, action_shape, t, opts)
     call_keys = list(jax.random.split(jax.random.PRNGKey(1), repeats + 2))
     _, lower_s, compile_s = _time_aot(fn, state, call_keys[0])
     t0 = time.perf_counter()
@@ -612,12 +614,15 @@ def bench_stages(trainer, state, repeats: int, name: str, num_envs: int, label: 
     D_p (``demo_batch``, LfD only), SGD (``_sgd``). The stages' sum differs from the whole epoch
     by what XLA fuses or schedules across stage boundaries (and the stages' own launches).
     """
+    from demoppo_jax.envs import compiler_options
+
     ts = jax.tree.map(lambda x: x[0], state)
     d = trainer.demos
     keys = jax.random.split(jax.random.PRNGKey(7), 3)
     calls = max(repeats, 5)
-    _, epoch_s, epoch_c = _time_calls(jax.jit(trainer.epoch), (ts, d), calls)
-    (_, traj), collect_s, collect_c = _time_calls(jax.jit(trainer.collect), (ts, keys[0]), calls)
+    jit_env = functools.partial(jax.jit, compiler_options=compiler_options(trainer.env))
+    _, epoch_s, epoch_c = _time_calls(jit_env(trainer.epoch), (ts, d), calls)
+    (_, traj), collect_s, collect_c = _time_calls(jit_env(trainer.collect), (ts, keys[0]), calls)
     (norm, batch, aux), prep_s, prep_c = _time_calls(jax.jit(trainer.prepare), (ts, traj), calls)
     timed = [("rollout (collect)", collect_s, collect_c),
              ("normaliser+GAE (prepare)", prep_s, prep_c)]  # fmt: skip
