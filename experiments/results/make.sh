@@ -60,3 +60,25 @@ report $R/solver-budget/runs --out $R/solver-budget
 # ant (3 M steps), the fresh-seed PPO and calibrated DemoPPO beside DAPG (alone, after BC), BC init
 # and PPO + BC
 report $R/solver-budget/runs $R/baselines/runs $C/fresh-seeds/runs/ant-chosen-s100 --out $R/baselines
+# Fig. 5, JAKA (2-core CPU, one seed each: no bootstrap): PPO and calibrated DemoPPO (demonstrations
+# from that PPO run's policy), 1024 envs x 128 steps; evaluation return, pressed and touching
+python - <<'PY'
+import csv, gzip
+from pathlib import Path
+from demoppo_jax.experiments.logger import Curve, plot_curves
+d = Path("experiments/results/jaka")
+runs = {"PPO": ("ppo-cpu-s0", "C0"), "DemoPPO (ratio 0.4)": ("demoppo-cpu-s0", "C1")}
+def series(rows, key):
+    pts = [(float(r["env_steps"]), float(r[key])) for r in rows if r.get(key) not in (None, "", "nan")]
+    return [p[0] for p in pts], [p[1] for p in pts]
+panels = {"eval/episode_reward": [], "env/pressed": [], "env/touching": []}
+for label, (name, color) in runs.items():
+    rows = list(csv.DictReader(gzip.open(d / name / "metrics.csv.gz", "rt")))
+    for key, curves in panels.items():
+        curves.append(Curve(*series(rows, key), label=label, color=color))
+names = {"eval/episode_reward": "evaluation return (16 episodes)",
+         "env/pressed": "share of training steps pressed", "env/touching": "share of steps touching"}
+plot_curves(d / "fig5-cpu.png", [(names[k], c) for k, c in panels.items()],
+            "jaka: PPO vs DemoPPO, 2-core CPU, seed 0", "", figsize=(13, 3.8))
+print("wrote", d / "fig5-cpu.png")
+PY
