@@ -1,0 +1,81 @@
+"""What DemoPPO's guidance adds to a run's epoch, from a saved run (its config and demos).
+
+python bench/lfd_epoch_cost.py RUN_DIR [--stages]
+
+One fused epoch (``jit(Trainer.epoch)``) of the run's DemoPPO config and of the same config at
+ratio 0 (PPO), timed alternately in one process (two rounds, after a warm-up call each): the
+only fair comparison on a machine whose speed varies hour to hour. ``--stages``: the DemoPPO
+epoch's stages instead (collect, prepare, demo_batch, SGD with and without D_p). Every program
+is compiled with the env's CPU options, as the trainer's chunk is. One JSON line per timing.
+"""
+
+import dataclasses
+import json
+import sys
+import time
+
+import jax
+
+from demoppo_jax import checkpoint as ckpt
+from demoppo_jax.envs import compiler_options
+from demoppo_jax.experiments.common import load_demo_frames
+from demoppo_jax.train import make_env, make_train
+
+args = [a for a in sys.argv[1:] if not a.startswith("--")]
+if len(args) != 1:
+    sys.exit("usage: python bench/lfd_epoch_cost.py RUN_DIR [--stages]")
+cfg = dataclasses.replace(ckpt.read_config(args[0]), num_eval_envs=0)
+if not cfg.lfd.ratio > 0:
+    sys.exit(f"{args[0]}: lfd.ratio={cfg.lfd.ratio}; a DemoPPO run (ratio > 0) is needed")
+env = make_env(cfg)
+demos = load_demo_frames(cfg, env)
+
+
+def compiled(tr, fn, *a):
+    t = time.perf_counter()
+    c = jax.jit(fn, compiler_options=compiler_options(tr.env)).lower(*a).compile()
+    return c, time.perf_counter() - t
+
+
+def first_state(tr):
+    return jax.tree.map(lambda x: x[0], tr.init_runs(tr.run_keys(), tr.run_ratios()))
+
+
+def show(**row):
+    print(json.dumps(row), flush=True)
+
+
+if "--stages" in sys.argv:
+    tr = make_train(cfg, demos=demos, env=env)
+    ts = first_state(tr)
+    keys = jax.random.split(jax.random.PRNGKey(7), 3)
+
+    def timed(name, fn, *a):
+        c, comp = compiled(tr, fn, *a)
+        jax.block_until_ready(c(*a))
+        t = time.perf_counter()
+        out = jax.block_until_ready(c(*a))
+        show(stage=name, s=round(time.perf_counter() - t, 3), compile_s=round(comp, 1))
+        return out
+
+    _, traj = timed("collect", tr.collect, ts, keys[0])
+    norm, batch, aux = timed("prepare", tr.prepare, ts, traj)
+    dp, _ = timed("demo_batch", tr.demo_batch, ts, norm, batch, traj, aux, tr.demos, keys[1])
+    timed("sgd", tr._sgd, ts, norm, batch, dp, keys[2])
+    timed("sgd without D_p", tr._sgd, ts, norm, batch, None, keys[2])
+    sys.exit(0)
+
+jobs = {}
+ppo = dataclasses.replace(cfg, lfd=dataclasses.replace(cfg.lfd, ratio=0.0))
+for name, c in (("demoppo", cfg), ("ppo", ppo)):
+    tr = make_train(c, demos=demos if c.lfd.ratio > 0 else None, env=env)
+    ts = first_state(tr)
+    f, comp = compiled(tr, tr.epoch, ts, tr.demos)
+    ts, _ = jax.block_until_ready(f(ts, tr.demos))  # warm-up
+    jobs[name] = [f, ts, tr.demos, comp]
+for rep in range(2):
+    for name, job in jobs.items():
+        f, ts, d, comp = job
+        t = time.perf_counter()
+        job[1], _ = jax.block_until_ready(f(ts, d))
+        show(epoch=name, rep=rep, s=round(time.perf_counter() - t, 2), compile_s=round(comp, 1))
