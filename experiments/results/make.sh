@@ -82,3 +82,6 @@ plot_curves(d / "fig5-cpu.png", [(names[k], c) for k, c in panels.items()],
             "jaka: PPO vs DemoPPO, 2-core CPU, seed 0", "", figsize=(13, 3.8))
 print("wrote", d / "fig5-cpu.png")
 PY
+# Brax-scale row with the calibrated setting (ant, humanoid; massive preset, seeds 100-102, H100)
+report $R/brax/calib-runs --out $R/brax/calib
+report $R/brax/calib-runs --metric eval --out $R/brax/calib/eval
