@@ -24,7 +24,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from demoppo_jax import acting, executables, guidance, losses
 from demoppo_jax import envs as envs_registry
 from demoppo_jax.config import CATEGORICAL, TrainConfig
-from demoppo_jax.envs.wrappers import compiler_options, strong
+from demoppo_jax.envs.wrappers import compiler_options, known_options, strong
 from demoppo_jax.gae import compute_gae, td_error
 from demoppo_jax.guidance.base import (
     DemoFrames,
@@ -95,7 +95,7 @@ CHEAP_CPU_COMPILE = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimiza
 
 
 def _cheap_compile() -> dict | None:
-    return CHEAP_CPU_COMPILE if jax.default_backend() == "cpu" else None
+    return known_options(CHEAP_CPU_COMPILE) if jax.default_backend() == "cpu" else None
 
 
 def _optimizer(lr: float | jax.Array, max_grad_norm: float):

@@ -23,6 +23,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 from brax.envs.base import Env, State
@@ -42,14 +44,31 @@ def strong(x):
 
 def compiler_options(env) -> dict | None:
     """XLA compile options for a top-level program that steps ``env``: the
-    ``CPU_COMPILER_OPTIONS`` of its class (or of an env it wraps) on a CPU backend, else None
-    (XLA's defaults)."""
+    ``CPU_COMPILER_OPTIONS`` of its class (or of an env it wraps) on a CPU backend, less those
+    this XLA does not have (``known_options``), else None (XLA's defaults)."""
     while env is not None:
         options = getattr(type(env), "CPU_COMPILER_OPTIONS", None)
         if options is not None:
-            return dict(options) if jax.default_backend() == "cpu" else None
+            return known_options(options) if jax.default_backend() == "cpu" else None
         env = getattr(env, "env", None)
     return None
+
+
+def known_options(options: dict) -> dict:
+    """``options`` less the ones the default backend's XLA does not have, which it would refuse
+    ("No such compile option": jaxlib 0.11's CPU has no ``xla_cpu_use_fusion_emitters``). An
+    option it has keeps its value, even one it refuses, so the program's compile names it."""
+    return {k: v for k, v in options.items() if _has_option(jax.default_backend(), k, v)}
+
+
+@functools.cache
+def _has_option(backend: str, key: str, value) -> bool:
+    del backend  # part of the cache key only
+    try:  # a scalar program: ~0.1 s, once per option and process
+        jax.jit(lambda x: x + 1).lower(0.0).compile(compiler_options={key: value})
+    except jax.errors.JaxRuntimeError as e:
+        return "No such compile option" not in str(e)
+    return True
 
 
 def where_batch(mask: jax.Array, x: jax.Array, y: jax.Array) -> jax.Array:

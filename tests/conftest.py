@@ -2,20 +2,42 @@
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 
 import jax
 import jax.numpy as jnp
 import pytest
 
 from demoppo_jax.guidance import DemoFrames
-from demoppo_jax.train import CHEAP_CPU_COMPILE
+
+
+def _cheap_flags() -> str:
+    """The trainer's cheap CPU options as XLA_FLAGS, less those this XLA lacks (an unknown flag
+    aborts the process). Asked in a subprocess, since a backend reads XLA_FLAGS only as it
+    starts."""
+    code = (
+        "import json; from demoppo_jax.envs.wrappers import known_options; "
+        "from demoppo_jax.train import CHEAP_CPU_COMPILE; "
+        "print(json.dumps(known_options(CHEAP_CPU_COMPILE)))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=dict(os.environ, JAX_PLATFORMS="cpu"),
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    options = json.loads(out.strip().splitlines()[-1])
+    return " ".join(f"--{k}={str(v).lower()}" for k, v in options.items())
+
 
 # The tests compile far more than they run: every program here (and in the subprocesses the
 # tests start, which inherit the flags) compiles with the trainer's cheap CPU options. Set
-# before any backend starts; the caller's own XLA_FLAGS come last, so they win.
-_CHEAP_FLAGS = " ".join(f"--{k}={str(v).lower()}" for k, v in CHEAP_CPU_COMPILE.items())
-os.environ["XLA_FLAGS"] = f"{_CHEAP_FLAGS} {os.environ.get('XLA_FLAGS', '')}".strip()
+# before any backend starts; the caller's own XLA_FLAGS come last, so they win. Once per suite:
+# xdist workers inherit both variables.
+if "DEMOPPO_TEST_CHEAP_FLAGS" not in os.environ:
+    _FLAGS = os.environ["DEMOPPO_TEST_CHEAP_FLAGS"] = _cheap_flags()
+    os.environ["XLA_FLAGS"] = f"{_FLAGS} {os.environ.get('XLA_FLAGS', '')}".strip()
 
 
 def make_reach_demos(n: int = 256, size: int = 2, seed: int = 0) -> DemoFrames:

@@ -14,6 +14,7 @@ from brax.training.acme import running_statistics
 
 from demoppo_jax import losses
 from demoppo_jax.config import PPOConfig, TrainConfig
+from demoppo_jax.envs.wrappers import known_options
 from demoppo_jax.guidance.base import AuxBatch, weighted_loglik
 from demoppo_jax.networks import make_networks
 from demoppo_jax.train import make_train
@@ -147,7 +148,9 @@ def test_lfd_term_zero_mask_is_exactly_zero_and_loss_is_ppo():
     ploss = _jit_policy_loss(net, 0.2, 0.01)
     # compiled with XLA's default CPU options, as a run compiles it (the suite's XLA_FLAGS change
     # them, and without fusion emitters the entropy metric's mean rounds one ulp apart)
-    default = {"xla_cpu_use_fusion_emitters": True, "xla_backend_optimization_level": 3}
+    default = known_options(
+        {"xla_cpu_use_fusion_emitters": True, "xla_backend_optimization_level": 3}
+    )
     (loss_dp, m_dp), g_dp = jax.jit(
         lambda p, d: jax.value_and_grad(ploss, has_aux=True)(p, norm, batch, d),
         compiler_options=default,

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from demoppo_jax.config import LfDConfig, PPOConfig, TrainConfig
+from demoppo_jax.envs.wrappers import known_options
 from demoppo_jax.train import make_train
 
 # ------------------------------------------------------------------------------------------
@@ -296,24 +297,40 @@ def test_initial_states_are_the_two_resets_of_reset_keys():
 def test_an_envs_cpu_compiler_options_reach_every_program_that_steps_it():
     """An env class's ``CPU_COMPILER_OPTIONS`` (JAKA's: no fusion emitters) are what the chunk,
     eval and demo-recording programs compile with, through any wrapper; other envs get None
-    (XLA's defaults). A made-up option makes XLA name it, so each program shows it passed it."""
+    (XLA's defaults). A real option with a value XLA refuses makes XLA name it, so each program
+    shows it passed it."""
     from demoppo_jax import envs, recording
     from demoppo_jax.envs.probe import ProbeReach
 
+    bad = {"xla_backend_optimization_level": "not-a-level"}
+
     class OptionReach(ProbeReach):
-        CPU_COMPILER_OPTIONS = {"xla_no_such_option_here": True}
+        CPU_COMPILER_OPTIONS = bad
 
     inner = OptionReach()
     wrapped = envs.TrainingEnv(inner, EP_LEN)
-    assert envs.compiler_options(wrapped) == {"xla_no_such_option_here": True}
+    assert envs.compiler_options(wrapped) == bad
     assert envs.compiler_options(envs.make("probe_reach")) is None
-    assert envs.compiler_options(envs.make("jaka")) == {"xla_cpu_use_fusion_emitters": False}
+    jaka = envs.compiler_options(envs.make("jaka"))
+    assert jaka == known_options({"xla_cpu_use_fusion_emitters": False})
     t = make_train(dataclasses.replace(SMALL, num_eval_envs=SMALL_PPO.num_envs), env=wrapped)
     state = t.init_runs(t.run_keys(), t.run_ratios())  # reset and init: the cheap options
-    with pytest.raises(Exception, match="xla_no_such_option_here"):
+    with pytest.raises(Exception, match="xla_backend_optimization_level"):
         t.chunk(state, None)
-    with pytest.raises(Exception, match="xla_no_such_option_here"):
+    with pytest.raises(Exception, match="xla_backend_optimization_level"):
         t.evaluate(state, jax.random.PRNGKey(0))
     rollout = recording._make_rollout(inner, lambda obs, k: obs, EP_LEN, inner.action_size)
-    with pytest.raises(Exception, match="xla_no_such_option_here"):
+    with pytest.raises(Exception, match="xla_backend_optimization_level"):
         rollout(jax.random.split(jax.random.PRNGKey(0), 2), jax.random.PRNGKey(1))
+
+
+def test_options_this_xla_lacks_are_dropped_and_known_ones_kept():
+    """jaxlib 0.11's CPU has no ``xla_cpu_use_fusion_emitters``: an option XLA does not have is
+    dropped (a program compiled with it would fail), one it has keeps its value."""
+    assert known_options(
+        {"xla_no_such_option_here": True, "xla_backend_optimization_level": 0}
+    ) == {"xla_backend_optimization_level": 0}
+    assert known_options({"xla_backend_optimization_level": "not-a-level"}) == {
+        "xla_backend_optimization_level": "not-a-level"
+    }
+    assert known_options({}) == {}

@@ -4,14 +4,17 @@
 # learning curve, configs, exported policy/; the latest checkpoint in 15 MiB parts (files from $OUT
 # are at most 16 MiB; 2048 envs' state is ~23 MB) $OUT/<job>-ckpt.tgz.NN: join them with
 # `tar xzf <job>.tgz -C <dir>; cat <job>-ckpt.tgz.* | tar xz -C <dir>` (RESUME=<dir>: resume= them).
-#   usage: T=130 [U=64 MB=4 N=96] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh
+#   usage: T=130 [U=64 MB=4 N=96 ESEED=7 (the evaluation episodes' seed)] JOBS="jaka jaka-long" bash bench/gpu/jaka.sh
 #   jobs: jaka, jaka-long, jaka-bonus (paper preset); jaka2k, jaka2k-g995 (2000-step
 #   episodes, Brax-style minibatch PPO); jaka2k-lfd (jaka2k as DemoPPO, td_positive, on
 #   100 scripted episodes recorded first, inside its T); jaka2k-calib (the same with the
 #   calibrated lfd defaults at ratio 0.4); jaka2k-calib-ppo (jaka2k-calib on 100 episodes of the
 #   shipped GPU PPO policy, as the paper took its demonstrations from a trained PPO model; that
 #   policy sees the original 26-d observation, so this job and its PPO, jaka2k-orig, run the
-#   original observation and reward: no link clearances); at most two at once (see experts.sh)
+#   original observation and reward: no link clearances); jaka2k-ft100, jaka2k-ft100cl40 (the CPU
+#   PPO policy fine-tuned under contact_weight 100, and clearance_weight 40 too: #22's touched
+#   bar; the settings of that policy's run); jaka2k-cpu-calib (jaka2k-calib at those settings);
+#   RESUME=<dir>: the jobs with a folder there resume it; at most two at once (see experts.sh)
 source ${PRELUDE:-bench/gpu/prelude.sh}
 T=${T:-130}
 U=${U:-250}  # paper-preset jobs: steps per env per epoch (short runs: 64, for more PPO epochs in T)
@@ -41,12 +44,20 @@ declare -A ARGS=([jaka]="$PAPER" [jaka-long]="$PAPER"
   [jaka2k-calib]="$BRAX ppo.gamma=0.99 lfd.ratio=0.4 lfd.action_limit=0.995 lfd.demos=$DEMOS"
   [jaka2k-calib-ppo]="$BRAX ppo.gamma=0.99 lfd.ratio=0.4 lfd.action_limit=0.995 lfd.demos=$PPO_DEMOS
     $ORIG" [jaka2k-orig]="$BRAX ppo.gamma=0.99 $ORIG")
+# the CPU PPO run's settings (RESULTS.md, Fig. 5 JAKA); -ft: from its final policy (a fresh value)
+CPU="preset=massive ppo.num_envs=1024 ppo.unroll_length=128 ppo.num_minibatches=32
+  ppo.update_epochs=4 ppo.reward_scaling=0.1 ppo.gamma=0.99 epochs_per_chunk=10"
+FT="$CPU init_from=demos/jaka/ppo_2000steps_cpu/policy +env.overrides.contact_weight=100.0"
+ARGS[jaka2k-ft100]="$FT"
+ARGS[jaka2k-ft100cl40]="$FT +env.overrides.clearance_weight=40.0"
+ARGS[jaka2k-cpu-calib]="$CPU lfd.ratio=0.4 lfd.action_limit=0.995 lfd.demos=$DEMOS"
+EP[jaka2k-ft100]=2000; EP[jaka2k-ft100cl40]=2000; EP[jaka2k-cpu-calib]=2000
 COMMON="env=jaka total_steps=10000000000 logging.progress=false logging.tensorboard=false
   num_eval_envs=16"
 mkdir -p /tmp/r
 one() {
   local j=$1 d=/tmp/r/$1
-  if [ -n "$RESUME" ]; then  # continue a carried run dir (its settings; only the time changes)
+  if [ -n "$RESUME" ] && [ -d "$RESUME/$j" ]; then  # continue a carried run dir (its settings)
     cp -r $RESUME/$j $d && rm -rf $d/policy && timeout $((T + 90)) python3 -m experiments.run resume=$d time_limit_s=$T \
       > /tmp/r/$j.log 2>&1
   else
@@ -66,7 +77,7 @@ one() {
   python3 -c "from demoppo_jax import checkpoint as c; c.export_policy('$d', '$d/policy')" \
     >> /tmp/r/$j.log 2>&1
   pack $j  # once before the evaluation too, in case the call's time runs out during it
-  timeout 120 python3 bench/robot_distance.py $d/policy $N >> /tmp/r/$j.log 2>&1
+  timeout 120 python3 bench/robot_distance.py $d/policy $N --seed=${ESEED:-7} >> /tmp/r/$j.log 2>&1
   pack $j
 }
 pack() {
