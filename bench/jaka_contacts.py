@@ -7,7 +7,6 @@ Per arm body: the share of episodes in which it touches the obstacle and its con
 the contact steps spent while the button is held down. Default policy: the shipped GPU one.
 """
 
-import functools
 import sys
 
 import jax
@@ -16,7 +15,7 @@ import numpy as np
 
 from demoppo_jax import checkpoint as ckpt
 from demoppo_jax.envs.jaka.press_button import _contact
-from demoppo_jax.envs.wrappers import compiler_options
+from demoppo_jax.envs.wrappers import env_jit
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 flags = dict((a.split("=", 1) + [""])[:2] for a in sys.argv[1:] if a.startswith("--"))
@@ -42,7 +41,7 @@ def touched_bodies(data):
     return jnp.zeros((m.nbody,)).at[body].max(hit.astype(jnp.float32))
 
 
-@functools.partial(jax.jit, compiler_options=compiler_options(env))  # JAKA's CPU options
+@env_jit(env)  # JAKA's CPU options
 def rollout(keys):
     state = jax.vmap(env.reset)(keys)
 

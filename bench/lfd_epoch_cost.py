@@ -17,7 +17,7 @@ import time
 import jax
 
 from demoppo_jax import checkpoint as ckpt
-from demoppo_jax.envs import compiler_options
+from demoppo_jax.envs import env_jit
 from demoppo_jax.experiments.common import load_demo_frames
 from demoppo_jax.train import make_env, make_train
 
@@ -33,7 +33,7 @@ demos = load_demo_frames(cfg, env)
 
 def compiled(tr, fn, *a):
     t = time.perf_counter()
-    c = jax.jit(fn, compiler_options=compiler_options(tr.env)).lower(*a).compile()
+    c = env_jit(tr.env, fn).lower(*a).compile()
     return c, time.perf_counter() - t
 
 

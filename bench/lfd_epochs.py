@@ -13,7 +13,7 @@ import time
 
 import jax
 
-from demoppo_jax.envs import compiler_options
+from demoppo_jax.envs import env_jit
 from demoppo_jax.experiments import schema
 from demoppo_jax.experiments.common import load_demo_frames, run_compose_app, set_precision
 from demoppo_jax.train import make_env, make_train
@@ -30,7 +30,7 @@ def run(cfg, epochs: int) -> None:
     env = make_env(config)
     trainer = make_train(config, demos=load_demo_frames(config, env), env=env)
     ts = trainer.init(jax.random.PRNGKey(config.seed))
-    epoch = jax.jit(trainer.epoch, compiler_options=compiler_options(env))  # JAKA's CPU options
+    epoch = env_jit(env, trainer.epoch)  # JAKA's CPU options
     print("epoch, seconds, " + ", ".join(KEYS))
     for i in range(epochs):
         t = time.perf_counter()

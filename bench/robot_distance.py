@@ -24,14 +24,13 @@ ratio) with the task figures; default: run 0 only.
 default episode length; ``--scripted=safe_y=0.05,retreat_ahead=0.45`` sets its arguments.
 """
 
-import functools
 import sys
 
 import jax
 import numpy as np
 
 from demoppo_jax import checkpoint as ckpt
-from demoppo_jax.envs.wrappers import compiler_options
+from demoppo_jax.envs.wrappers import env_jit
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 flags = dict((a.split("=", 1) + [""])[:2] for a in sys.argv[1:] if a.startswith("--"))
@@ -97,7 +96,7 @@ if name not in KEYS:
     sys.exit(f"robot_distance: env {name!r} is not a robot; valid: {', '.join(KEYS)}")
 
 
-@functools.partial(jax.jit, compiler_options=compiler_options(env))
+@env_jit(env)
 def roll(key, params):
     s0 = jax.vmap(env.reset)(jax.random.split(key, N))
 
@@ -126,7 +125,9 @@ def summarise(m, first):
         print(f"button pressed at some step: {(pressed.max(0) > 0).mean():.0%} of episodes; "
               f"pressed at the end: {(pressed[-1] > 0).mean():.0%}; steps pressed: "
               f"{pressed.mean():.0%}")  # fmt: skip
-        print(f"arm-obstacle contacts: {(contacts.max(0) > 0).mean():.0%} of episodes touched; "
+        touched = contacts.max(0) > 0
+        print(f"arm-obstacle contacts: {touched.mean():.0%} ({touched.sum()} of {touched.size}) "
+              "of episodes touched; "
               f"{contacts.sum(0).mean():.1f} contact-steps per episode")  # fmt: skip
         clear = np.asarray(m["clearance"]).min(0)  # closest any arm link came to the obstacle
         print(f"closest arm-link clearance in episode: {clear.mean():.3f} ± {clear.std():.3f} m "
@@ -139,7 +140,7 @@ def summarise(m, first):
         for label, sel in (("towards", toward), ("away from", ~toward)):
             rate = f"{hit[sel].mean():.0%}" if sel.any() else "-"
             print(f"obstacle moving {label} the button: {sel.sum()} episodes, pressed in {rate}")
-        out.update(pressed=(pressed.max(0) > 0).mean(), touched=(contacts.max(0) > 0).mean())
+        out.update(pressed=(pressed.max(0) > 0).mean(), touched=touched.mean())
         return out | {"toward": toward, "obstacle_x": obstacle_x, "hit": hit}
     return out
 

@@ -258,7 +258,7 @@ def prepare_raw(env, name: str, shape: Shape, repeats: int, mode: str, episode_l
     n, t, a = shape.num_envs, shape.raw_unroll, env.action_size
     keys = jax.random.split(jax.random.PRNGKey(0), n)
     opts = envs.compiler_options(env)  # what the trainer compiles this env's programs with
-    jit = functools.partial(jax.jit, compiler_options=opts)
+    jit = envs.env_jit(env)
     if mode == "raw":
         state = jit(lambda k: jax.tree.map(strong, jax.vmap(env.reset)(k)))(keys)
         step_fn, action_shape = jax.vmap(env.step), (n, a)
@@ -614,13 +614,13 @@ def bench_stages(trainer, state, repeats: int, name: str, num_envs: int, label: 
     D_p (``demo_batch``, LfD only), SGD (``_sgd``). The stages' sum differs from the whole epoch
     by what XLA fuses or schedules across stage boundaries (and the stages' own launches).
     """
-    from demoppo_jax.envs import compiler_options
+    from demoppo_jax.envs import env_jit
 
     ts = jax.tree.map(lambda x: x[0], state)
     d = trainer.demos
     keys = jax.random.split(jax.random.PRNGKey(7), 3)
     calls = max(repeats, 5)
-    jit_env = functools.partial(jax.jit, compiler_options=compiler_options(trainer.env))
+    jit_env = env_jit(trainer.env)
     _, epoch_s, epoch_c = _time_calls(jit_env(trainer.epoch), (ts, d), calls)
     (_, traj), collect_s, collect_c = _time_calls(jit_env(trainer.collect), (ts, keys[0]), calls)
     (norm, batch, aux), prep_s, prep_c = _time_calls(jax.jit(trainer.prepare), (ts, traj), calls)

@@ -52,6 +52,18 @@ def _to_items(tree) -> dict[str, Any]:
     return {jax.tree_util.keystr(p): x for p, x in leaves if x.size > 0}
 
 
+def _restore_targets(abstract) -> dict[str, Any]:
+    """``_to_items`` of ``abstract`` with every leaf placed: one without a sharding goes to the
+    default device, so a checkpoint saved on another kind of device (a GPU run resumed on a CPU)
+    restores instead of failing orbax's topology check."""
+    here = jax.sharding.SingleDeviceSharding(jax.devices()[0])
+    return {
+        k: a if getattr(a, "sharding", None) is not None
+        else jax.ShapeDtypeStruct(a.shape, a.dtype, sharding=here)
+        for k, a in _to_items(abstract).items()
+    }  # fmt: skip
+
+
 def _from_items(items: dict[str, Any], abstract):
     """Inverse of ``_to_items`` against an abstract tree (zero-size leaves rebuilt empty)."""
     paths, treedef = jax.tree_util.tree_flatten_with_path(abstract)
@@ -193,7 +205,7 @@ def restore(run_dir: str | Path, abstract_state, step: int | None = None,
                 out = mngr.restore(
                     s,
                     args=ocp.args.Composite(
-                        state=ocp.args.StandardRestore(_to_items(abstract_state)),
+                        state=ocp.args.StandardRestore(_restore_targets(abstract_state)),
                         progress=ocp.args.JsonRestore(),
                     ),
                 )

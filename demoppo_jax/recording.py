@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from demoppo_jax.envs.wrappers import compiler_options, strong, where_batch
+from demoppo_jax.envs.wrappers import env_jit, strong, where_batch
 
 __all__ = ["record_episodes"]
 
@@ -65,7 +65,7 @@ def _make_rollout(env: Any, policy_fn: PolicyFn, episode_length: int, action_siz
         _, frames = jax.lax.scan(step, carry, jnp.arange(episode_length))
         return frames
 
-    return jax.jit(rollout, compiler_options=compiler_options(env))
+    return env_jit(env, rollout)
 
 
 def record_episodes(

@@ -10,9 +10,9 @@ from demoppo_jax.envs import jaka as _jaka  # noqa: F401,E402
 from demoppo_jax.envs import probe as _probe  # noqa: F401,E402
 from demoppo_jax.envs import swimmer as _swimmer  # noqa: F401,E402
 from demoppo_jax.envs.registry import default_config, make, names, register, resolve_config, spec
-from demoppo_jax.envs.wrappers import TrainingEnv, compiler_options
+from demoppo_jax.envs.wrappers import TrainingEnv, compiler_options, env_jit
 
 __all__ = [
-    "TrainingEnv", "compiler_options", "default_config", "make", "names", "register",
+    "TrainingEnv", "compiler_options", "env_jit", "default_config", "make", "names", "register",
     "resolve_config", "spec",
 ]  # fmt: skip

@@ -54,6 +54,13 @@ def compiler_options(env) -> dict | None:
     return None
 
 
+def env_jit(env, fun=None, **jit_kw):
+    """``jax.jit`` with ``compiler_options(env)``, for a top-level program that steps ``env``;
+    ``@env_jit(env)`` as a decorator."""
+    jit = functools.partial(jax.jit, compiler_options=compiler_options(env), **jit_kw)
+    return jit if fun is None else jit(fun)
+
+
 def known_options(options: dict) -> dict:
     """``options`` less the ones the default backend's XLA does not have, which it would refuse
     ("No such compile option": jaxlib 0.11's CPU has no ``xla_cpu_use_fusion_emitters``). An

@@ -21,16 +21,13 @@ def _mj_model(env):
 
 def render_episode(env, policy, key, steps: int, path: Path, width: int, height: int, camera=None):
     """Rolls one episode (no jit of the whole loop: steps are jitted) and writes a video."""
-    import jax
     import mediapy
     import mujoco
 
     from demoppo_jax.envs import rendering
-    from demoppo_jax.envs.wrappers import compiler_options
+    from demoppo_jax.envs.wrappers import env_jit
 
-    options = compiler_options(env)
-    reset = jax.jit(env.reset, compiler_options=options)
-    step = jax.jit(env.step, compiler_options=options)
+    reset, step = env_jit(env, env.reset), env_jit(env, env.step)
     state = reset(key)
     # Envs that randomise the model per episode (jaka's button) provide the episode's model.
     model = env.mj_model_for(state) if hasattr(env, "mj_model_for") else _mj_model(env)
@@ -71,7 +68,7 @@ def evaluate(cfg) -> dict:
 
     from demoppo_jax import checkpoint as ckpt
     from demoppo_jax.acting import evaluate as eval_fn
-    from demoppo_jax.envs.wrappers import compiler_options
+    from demoppo_jax.envs.wrappers import env_jit
 
     set_precision("highest")
     run_dir = Path(cfg.checkpoint)
@@ -88,9 +85,8 @@ def evaluate(cfg) -> dict:
         raise UserError(str(e)) from None
     policy = ckpt.policy_fn(trainer, pp, norm)
     env = trainer.env
-    fn = jax.jit(
-        lambda k: eval_fn(env, trainer.networks, pp, norm, k, cfg.episodes, env.episode_length),
-        compiler_options=compiler_options(env),
+    fn = env_jit(
+        env, lambda k: eval_fn(env, trainer.networks, pp, norm, k, cfg.episodes, env.episode_length)
     )
     m = jax.device_get(fn(jax.random.PRNGKey(cfg.seed)))
     out = {k: float(np.asarray(v)) for k, v in m.items()}
