@@ -5,14 +5,16 @@ python bench/lfd_epoch_cost.py RUN_DIR [--stages]
 One fused epoch (``jit(Trainer.epoch)``) of the run's DemoPPO config and of the same config at
 ratio 0 (PPO), timed alternately in one process (two rounds, after a warm-up call each): the
 only fair comparison on a machine whose speed varies hour to hour. ``--stages``: the DemoPPO
-epoch's stages instead (collect, prepare, demo_batch, SGD with and without D_p). Every program
-is compiled with the env's CPU options, as the trainer's chunk is. One JSON line per timing.
+epoch's stages instead (``throughput.bench_stages``: collect, prepare, demo_batch, SGD with and
+without D_p; one timed call each). The epochs compile with the env's CPU options, as the
+trainer's chunk does. One JSON line per timing.
 """
 
 import dataclasses
 import json
 import sys
 import time
+from pathlib import Path
 
 import jax
 
@@ -46,23 +48,14 @@ def show(**row):
 
 
 if "--stages" in sys.argv:
+    sys.path.insert(0, str(Path(__file__).parent))
+    import throughput
+
     tr = make_train(cfg, demos=demos, env=env)
-    ts = first_state(tr)
-    keys = jax.random.split(jax.random.PRNGKey(7), 3)
-
-    def timed(name, fn, *a):
-        c, comp = compiled(tr, fn, *a)
-        jax.block_until_ready(c(*a))
-        t = time.perf_counter()
-        out = jax.block_until_ready(c(*a))
-        show(stage=name, s=round(time.perf_counter() - t, 3), compile_s=round(comp, 1))
-        return out
-
-    _, traj = timed("collect", tr.collect, ts, keys[0])
-    norm, batch, aux = timed("prepare", tr.prepare, ts, traj)
-    dp, _ = timed("demo_batch", tr.demo_batch, ts, norm, batch, traj, aux, tr.demos, keys[1])
-    timed("sgd", tr._sgd, ts, norm, batch, dp, keys[2])
-    timed("sgd without D_p", tr._sgd, ts, norm, batch, None, keys[2])
+    state = tr.init_runs(tr.run_keys(), tr.run_ratios())
+    for row in throughput.bench_stages(tr, state, 1, cfg.env, cfg.ppo.num_envs, "demoppo",
+                                       calls=1, whole=False, without_dp=True):  # fmt: skip
+        show(**row)
     sys.exit(0)
 
 jobs = {}

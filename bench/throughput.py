@@ -607,21 +607,27 @@ def bench_kmeans(trainer, state, repeats: int, name: str, num_envs: int):
 # driver
 
 
-def bench_stages(trainer, state, repeats: int, name: str, num_envs: int, label: str):
+def bench_stages(trainer, state, repeats: int, name: str, num_envs: int, label: str,
+                 calls: int | None = None, whole: bool = True,
+                 without_dp: bool = False):  # fmt: skip
     """One epoch of run 0 as a whole and as its stages, each a separately compiled program.
 
     Stages: rollout (``Trainer.collect``), normaliser + pi_old/V + GAE (``prepare``), K-means and
     D_p (``demo_batch``, LfD only), SGD (``_sgd``). The stages' sum differs from the whole epoch
     by what XLA fuses or schedules across stage boundaries (and the stages' own launches).
+    ``calls`` timed calls each (default max(repeats, 5)); ``whole=False``: no whole-epoch row;
+    ``without_dp``: also SGD without the D_p batch (LfD only; not in the stages' sum).
     """
     from demoppo_jax.envs import env_jit
 
     ts = jax.tree.map(lambda x: x[0], state)
     d = trainer.demos
     keys = jax.random.split(jax.random.PRNGKey(7), 3)
-    calls = max(repeats, 5)
+    calls = calls or max(repeats, 5)
     jit_env = env_jit(trainer.env)
-    _, epoch_s, epoch_c = _time_calls(jit_env(trainer.epoch), (ts, d), calls)
+    epoch_s = epoch_c = None
+    if whole:
+        _, epoch_s, epoch_c = _time_calls(jit_env(trainer.epoch), (ts, d), calls)
     (_, traj), collect_s, collect_c = _time_calls(jit_env(trainer.collect), (ts, keys[0]), calls)
     (norm, batch, aux), prep_s, prep_c = _time_calls(jax.jit(trainer.prepare), (ts, traj), calls)
     timed = [("rollout (collect)", collect_s, collect_c),
@@ -635,15 +641,22 @@ def bench_stages(trainer, state, repeats: int, name: str, num_envs: int, label: 
     _, sgd_s, sgd_c = _time_calls(jax.jit(trainer._sgd), (ts, norm, batch, dp, keys[2]), calls)
     timed.append(("SGD (_sgd)", sgd_s, sgd_c))
     total = sum(t for _, t, _ in timed)
-    rows = [{"env": name, "what": f"stages[{label}]: whole epoch", "part": "stages",
-             "num_envs": num_envs, "steps_per_s": None, "compile_s": epoch_c, "stage_s": epoch_s,
-             "stages_sum_s": total,
-             "notes": f"{epoch_s * 1e3:.1f} ms (stages sum {total * 1e3:.1f} ms)"}]  # fmt: skip
+    if without_dp and dp is not None:
+        args = (ts, norm, batch, None, keys[2])
+        _, s, c = _time_calls(jax.jit(trainer._sgd), args, calls)
+        timed.append(("SGD without D_p", s, c))
+    rows = []
+    if whole:
+        notes = f"{epoch_s * 1e3:.1f} ms (stages sum {total * 1e3:.1f} ms)"
+        rows.append({"env": name, "what": f"stages[{label}]: whole epoch", "part": "stages",
+                     "num_envs": num_envs, "steps_per_s": None, "compile_s": epoch_c,
+                     "stage_s": epoch_s, "stages_sum_s": total, "notes": notes})  # fmt: skip
     for what, t, c in timed:
+        share = f", {t / epoch_s:.0%} of the epoch" if whole else ""
         rows.append({"env": name, "what": f"stages[{label}]: {what}", "part": "stages",
                      "num_envs": num_envs, "steps_per_s": None, "compile_s": c, "stage_s": t,
-                     "fraction_of_epoch": t / epoch_s,
-                     "notes": f"{t * 1e3:.1f} ms, {t / epoch_s:.0%} of the epoch"})  # fmt: skip
+                     "fraction_of_epoch": t / epoch_s if whole else None,
+                     "notes": f"{t * 1e3:.1f} ms{share}"})  # fmt: skip
     return rows
 
 

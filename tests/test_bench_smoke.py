@@ -96,6 +96,29 @@ def test_stages_cover_the_epoch():
             assert r["fraction_of_epoch"] == pytest.approx(r["stage_s"] / whole["stage_s"])
 
 
+@pytest.mark.timeout(120)
+def test_stages_without_the_whole_epoch_and_sgd_without_dp(reach_demos):
+    """``bench/lfd_epoch_cost.py --stages``'s call: one timed call per stage, no whole-epoch
+    row, and SGD without the D_p batch beside SGD with it (outside the stages' sum)."""
+    from demoppo_jax.config import LfDConfig, PPOConfig, TrainConfig
+    from demoppo_jax.train import make_train
+
+    ppo = PPOConfig(num_envs=4, unroll_length=8, update_epochs=2, policy_hidden=(8,),
+                    value_hidden=(8,))  # fmt: skip
+    lfd = LfDConfig(ratio=0.3, num_clusters=3)
+    cfg = TrainConfig(env="probe_reach", total_steps=ppo.batch_size, epochs_per_chunk=1,
+                      num_eval_envs=0, ppo=ppo, lfd=lfd)  # fmt: skip
+    tr = make_train(cfg, demos=reach_demos)
+    state = tr.init_runs(tr.run_keys(), tr.run_ratios())
+    rows = _load_bench().bench_stages(tr, state, 1, "probe_reach", 4, "lfd", calls=1,
+                                      whole=False, without_dp=True)  # fmt: skip
+    assert [r["what"].split(": ")[1] for r in rows] == [
+        "rollout (collect)", "normaliser+GAE (prepare)", "K-means+D_p (demo_batch)",
+        "SGD (_sgd)", "SGD without D_p",
+    ]  # fmt: skip
+    assert all(r["stage_s"] > 0 and r["fraction_of_epoch"] is None for r in rows)
+
+
 def test_unknown_env_is_skipped_with_a_note(capsys):
     bench = _load_bench()
     result = bench.main(["--env", "no_such_robot", "--preset", "tiny", "--skip-brax"])
