@@ -565,7 +565,10 @@ def test_shipped_expert_policies_load(env_name):
     assert act.shape == (3, trainer.env.action_size) and np.all(np.abs(act) <= 1.0)
 
 
-@pytest.mark.parametrize("name", ["ppo_2000steps", "ppo_2000steps_gpu"])
+@pytest.mark.parametrize(
+    "name", ["ppo_2000steps", "ppo_2000steps_gpu", "ppo_2000steps_cpu", "demoppo_2000steps_cpu",
+             "ppo_2000steps_ft"],
+)  # fmt: skip
 def test_shipped_jaka_policies_load(name):
     # demos/jaka/<name>/policy: warm starts (init_from=) and bench/robot_distance.py's input
     from demoppo_jax import checkpoint as ckpt
@@ -576,6 +579,9 @@ def test_shipped_jaka_policies_load(name):
     assert info["train_steps"] >= 1_000_000
     act = np.asarray(fn(jnp.zeros((3, trainer.env.observation_size))))
     assert act.shape == (3, trainer.env.action_size) and np.all(np.abs(act) <= 1.0)
+    if name == "ppo_2000steps_ft":  # fine-tuned under heavier contact weights: loads with them
+        assert dict(trainer.config.env_overrides) == {"clearance_weight": 40.0,
+                                                       "contact_weight": 100.0}  # fmt: skip
 
 
 def test_shipped_hopper_sac_expert_and_dataset():

@@ -55,11 +55,16 @@ report $R/fig5/runs --metric eval --out $R/fig5/inmoov/eval
 # hopper with a fixed MJX solver budget (1 iteration x 4 line-search steps, Brax's ant/humanoid
 # setting) on fresh seeds 100-104: PPO and calibrated DemoPPO (2-core CPU)
 report $R/solver-budget/runs --out $R/solver-budget
+# the same 10 runs on the 16 CPU cores of a GPU machine's host, one process per core (jax 0.11.2)
+report $R/solver-budget/host16-runs --out $R/solver-budget/host16
 # guidance methods (seeds 100-104; 2-core CPU): hopper (same solver budget, 1 M steps), the
 # solver-budget PPO and calibrated DemoPPO beside DAPG (alone and after BC), BC init and PPO + BC;
 # ant (3 M steps), the fresh-seed PPO and calibrated DemoPPO beside DAPG (alone, after BC), BC init
 # and PPO + BC
 report $R/solver-budget/runs $R/baselines/runs $C/fresh-seeds/runs/ant-chosen-s100 --out $R/baselines
+# Fig. 5, JAKA, seeds 1-2 (H100): PPO and calibrated DemoPPO in one program, the CPU runs'
+# settings; the evaluation return (2000-step episodes end together, every ~16 epochs)
+report $R/jaka/gpu-s1-2 --metric eval --out $R/jaka/fig5-gpu
 # Fig. 5, JAKA (2-core CPU, one seed each: no bootstrap): PPO and calibrated DemoPPO (demonstrations
 # from that PPO run's policy), 1024 envs x 128 steps; evaluation return, pressed and touching
 python - <<'PY'

@@ -1,0 +1,140 @@
+env:
+  name: jaka
+  episode_length: 2000
+  overrides: {}
+  diverged_obs_limit: 1000000.0
+ppo:
+  preset: massive
+  num_envs: 1024
+  unroll_length: 128
+  num_minibatches: 32
+  update_epochs: 4
+  policy_lr: 0.0003
+  value_lr: 0.0003
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_eps: 0.3
+  target_kl: 0.0
+  entropy_coef: 0.01
+  max_grad_norm: 1.0
+  reward_scaling: 0.1
+  normalize_observations: true
+  obs_clip: 10.0
+  normalize_advantages: true
+  policy_hidden:
+  - 32
+  - 32
+  - 32
+  - 32
+  value_hidden:
+  - 256
+  - 256
+  - 256
+  - 256
+  - 256
+  activation: swish
+  action_transform: tanh
+  init_log_std: 0.0
+  network_precision: default
+lfd:
+  ratio: 0.0
+  demos: /tmp/jf/demos.npz
+  method: kmeans
+  num_clusters: 8
+  num_action_clusters: null
+  threshold_mode: quantile
+  threshold: 1.0
+  kmeans_iters: 25
+  kmeans_tol: 0.0001
+  kmeans_init: kmeans++
+  kmeans_max_points: 8192
+  stop_epoch: 1000000
+  schedule: constant
+  decay: 0.97
+  advantage: constant
+  advantage_constant: 1.0
+  coef: 1.0
+  term: separate
+  holdout: 0.02
+  action_limit: 0.995
+  bc_pretrain: false
+  bc_steps: 2000
+  bc_batch: 256
+  bc_lr: 0.001
+  dapg_lambda0: 0.01
+  dapg_lambda1: 0.95
+  dapg_weight: paper
+logging:
+  run_dir: /tmp/jf/run
+  tensorboard: false
+  progress: false
+  keep_checkpoints: 1
+  checkpoint_every: 1
+  plot: true
+total_steps: 60000000
+epochs_per_chunk: 10
+seed: 1
+seeds: 2
+lfd_sweep:
+- 0.0
+- 0.4
+sweep:
+  lfd:
+    ratio: null
+    demos: null
+    method: null
+    num_clusters: null
+    num_action_clusters: null
+    threshold_mode: null
+    threshold: null
+    kmeans_iters: null
+    kmeans_tol: null
+    kmeans_init: null
+    kmeans_max_points: null
+    stop_epoch: null
+    schedule: null
+    decay: null
+    advantage: null
+    advantage_constant: null
+    coef: null
+    term: null
+    holdout: null
+    action_limit: null
+    bc_pretrain: null
+    bc_steps: null
+    bc_batch: null
+    bc_lr: null
+    dapg_lambda0: null
+    dapg_lambda1: null
+    dapg_weight: null
+  ppo:
+    num_envs: null
+    unroll_length: null
+    num_minibatches: null
+    update_epochs: null
+    policy_lr: null
+    value_lr: null
+    gamma: null
+    gae_lambda: null
+    clip_eps: null
+    target_kl: null
+    entropy_coef: null
+    max_grad_norm: null
+    reward_scaling: null
+    normalize_observations: null
+    obs_clip: null
+    normalize_advantages: null
+    policy_hidden: null
+    value_hidden: null
+    activation: null
+    action_transform: null
+    init_log_std: null
+    network_precision: null
+num_eval_envs: 16
+num_devices: 1
+resume: null
+init_from: null
+overwrite: false
+matmul_precision: highest
+time_limit_s: 288.0
+compilation_cache_dir: ~/.cache/demoppo_jax/xla
