@@ -132,9 +132,9 @@ sweep:
     network_precision: null
 num_eval_envs: 16
 num_devices: 1
-resume: /tmp/r/jaka2k-ft100cl40
+resume: runs/jaka/ft-c100-cl40
 init_from: demos/jaka/ppo_2000steps_cpu/policy
 overwrite: false
 matmul_precision: highest
-time_limit_s: 360.0
+time_limit_s: 2700.0
 compilation_cache_dir: ~/.cache/demoppo_jax/xla
