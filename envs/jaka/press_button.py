@@ -429,7 +429,9 @@ def default_config() -> dict[str, Any]:
         "obstacle_weight": 1.0,  # weight of the -(scale/d_o)^2 obstacle-distance penalty
         "obstacle_scale": 0.2,  # scale in -(scale/d_o)^2 (original 0.2 m)
         "obstacle_dist_min": 0.05,  # d_o is clipped from below at this (m)
-        "contact_weight": 10.0,  # penalty per arm-obstacle contact (original 10; continuous 40)
+        # penalty per arm-obstacle contact (original 10; continuous 40). The shipped fine-tune
+        # (demos/jaka/ppo_2000steps_ft) ran at 100 with clearance_weight 40: touched in 1-2 %
+        "contact_weight": 10.0,
         # each arm link within clearance_margin of the obstacle costs up to clearance_weight per
         # step (not in the original, whose shaping saw only the tool: the shipped policy's
         # contacts are the upper arm's and forearm's, 81 % of them after the press;

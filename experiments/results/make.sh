@@ -65,6 +65,8 @@ report $R/solver-budget/runs $R/baselines/runs $C/fresh-seeds/runs/ant-chosen-s1
 # Fig. 5, JAKA, seeds 1-2 (H100): PPO and calibrated DemoPPO in one program, the CPU runs'
 # settings; the evaluation return (2000-step episodes end together, every ~16 epochs)
 report $R/jaka/gpu-s1-2 --metric eval --out $R/jaka/fig5-gpu
+report $R/jaka/gpu-s1-2 --metric env/pressed --out $R/jaka/fig5-gpu/pressed  # share of steps pressed
+report $R/jaka/gpu-s1-2 --metric env/touching --out $R/jaka/fig5-gpu/touching
 # Fig. 5, JAKA (2-core CPU, one seed each: no bootstrap): PPO and calibrated DemoPPO (demonstrations
 # from that PPO run's policy), 1024 envs x 128 steps; evaluation return, pressed and touching
 python - <<'PY'
