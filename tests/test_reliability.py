@@ -451,7 +451,9 @@ def test_orbax_tmp_dirs_are_ignored_and_cleaned(base_run, tmp_path):
 
 # ----- 3. checkpoints: fallback and config mismatch --------------------------------------------
 def _delete_file(step_dir: Path) -> None:
-    (step_dir / "state" / "_METADATA").unlink()  # an incomplete checkpoint
+    # an incomplete checkpoint: its array data missing (without only its _METADATA it still
+    # restores, from the data and the restore targets' shapes)
+    shutil.rmtree(step_dir / "state" / "d")
 
 
 def _garble(step_dir: Path) -> None:
