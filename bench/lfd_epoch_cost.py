@@ -18,6 +18,9 @@ from pathlib import Path
 
 import jax
 
+sys.path.insert(0, str(Path(__file__).parent))
+import throughput  # noqa: E402  (bench/throughput.py: the stage timings and AOT compile)
+
 from demoppo_jax import checkpoint as ckpt
 from demoppo_jax.envs import env_jit
 from demoppo_jax.experiments.common import load_demo_frames
@@ -33,12 +36,6 @@ env = make_env(cfg)
 demos = load_demo_frames(cfg, env)
 
 
-def compiled(tr, fn, *a):
-    t = time.perf_counter()
-    c = env_jit(tr.env, fn).lower(*a).compile()
-    return c, time.perf_counter() - t
-
-
 def first_state(tr):
     return jax.tree.map(lambda x: x[0], tr.init_runs(tr.run_keys(), tr.run_ratios()))
 
@@ -48,9 +45,6 @@ def show(**row):
 
 
 if "--stages" in sys.argv:
-    sys.path.insert(0, str(Path(__file__).parent))
-    import throughput
-
     tr = make_train(cfg, demos=demos, env=env)
     state = tr.init_runs(tr.run_keys(), tr.run_ratios())
     for row in throughput.bench_stages(tr, state, 1, cfg.env, cfg.ppo.num_envs, "demoppo",
@@ -63,7 +57,8 @@ ppo = dataclasses.replace(cfg, lfd=dataclasses.replace(cfg.lfd, ratio=0.0))
 for name, c in (("demoppo", cfg), ("ppo", ppo)):
     tr = make_train(c, demos=demos if c.lfd.ratio > 0 else None, env=env)
     ts = first_state(tr)
-    f, comp = compiled(tr, tr.epoch, ts, tr.demos)
+    f, lower_s, compile_s = throughput._time_aot(env_jit(tr.env, tr.epoch), ts, tr.demos)
+    comp = lower_s + compile_s
     ts, _ = jax.block_until_ready(f(ts, tr.demos))  # warm-up
     jobs[name] = [f, ts, tr.demos, comp]
 for rep in range(2):
