@@ -10,6 +10,8 @@ counts and device milliseconds per stage, and the device's busy vs idle share of
 
     python bench/profile.py --env ant --preset brax --out /tmp/prof            # GPU
     python bench/profile.py --env hopper --preset tiny --out /tmp/prof         # CPU smoke
+    python bench/profile.py --env hopper --preset paper --ppo unroll_length=20 \\
+        --env-override ls_iterations=4 --out /tmp/prof   # 20 env steps of the paper preset
 """
 
 from __future__ import annotations
@@ -84,9 +86,12 @@ def _busy(intervals: list[tuple[float, float]]) -> float:
     return total
 
 
-def summarize(trace: dict, names: dict[str, str], wall_s: float, calls: int) -> dict:
+def summarize(
+    trace: dict, names: dict[str, str], wall_s: float, calls: int, top_ops: int = 12
+) -> dict:
     evs = _device_events(trace)
     by = collections.defaultdict(lambda: [0, 0.0])
+    ops = collections.defaultdict(lambda: [0, 0.0])  # HLO op -> count, us
     memcpy = [0, 0.0]
     intervals = []
     for e in evs:
@@ -104,12 +109,27 @@ def summarize(trace: dict, names: dict[str, str], wall_s: float, calls: int) -> 
         key = classify(names.get(hlo, ""))
         by[key][0] += 1
         by[key][1] += e["dur"]
+        ops[hlo][0] += 1
+        ops[hlo][1] += e["dur"]
     busy_us = _busy(intervals)
     span_us = (max(b for _, b in intervals) - min(a for a, _ in intervals)) if intervals else 0.0
     rows = [{"stage": s, "part": p, "kernels": n // calls, "device_ms": t / 1e3 / calls}
             for (s, p), (n, t) in sorted(by.items(), key=lambda kv: -kv[1][1])]  # fmt: skip
+    top = sorted(ops.items(), key=lambda kv: -kv[1][1])[:top_ops]
     return {
         "calls": calls,
+        # the most executed op's count: the trips of the innermost loop (e.g. MJX's line search)
+        "max_op_executions_per_call": max((n for n, _ in ops.values()), default=0) // calls,
+        "kernels_per_call": sum(n for n, _ in ops.values()) // calls,
+        "top_ops": [
+            {
+                "hlo_op": h,
+                "op_name": names.get(h, "")[-160:],
+                "count": n // calls,
+                "device_ms": t / 1e3 / calls,
+            }
+            for h, (n, t) in top
+        ],  # fmt: skip
         "wall_ms_per_call": wall_s * 1e3 / calls,
         "device_span_ms_per_call": span_us / 1e3 / calls,
         "device_busy_ms_per_call": busy_us / 1e3 / calls,
@@ -126,6 +146,18 @@ def format_summary(s: dict, title: str) -> str:
              "| stage | part | kernels/call | device ms/call |", "|---|---|---|---|"]  # fmt: skip
     for r in s["rows"]:
         lines.append(f"| {r['stage']} | {r['part']} | {r['kernels']} | {r['device_ms']:.2f} |")
+    if s.get("env_steps_per_call"):
+        n = s["env_steps_per_call"]
+        lines.append(
+            f"per env step: wall {wall / n:.3f} ms, device busy {busy / n:.3f} ms, "
+            f"{s['kernels_per_call'] / n:.0f} kernels, {s['memcpy']['count'] / n:.1f} "
+            f"memcpys; most executed op {s['max_op_executions_per_call'] / n:.0f} x"
+        )
+    lines += ["| top ops | count/call | device ms/call | op_name (tail) |", "|---|---|---|---|"]
+    for r in s.get("top_ops", []):
+        lines.append(
+            f"| {r['hlo_op']} | {r['count']} | {r['device_ms']:.2f} | {r['op_name'][-70:]} |"
+        )
     return "\n".join(lines)
 
 
@@ -155,7 +187,9 @@ def profile(config, demos, out: Path, calls: int, title: str) -> dict:
         trace = json.load(f)
     s = summarize(trace, names, wall, calls)
     s.update(title=title, compile_s=compile_s, epochs_per_call=config.chunk_epochs,
-             trace=str(path), hlo_ops=len(names))  # fmt: skip
+             env_steps_per_call=config.chunk_epochs * config.ppo.unroll_length,
+             trace=str(path), hlo_ops=len(names), device=str(jax.devices()[0]),
+             jax=jax.__version__, env_overrides=dict(config.env_overrides))  # fmt: skip
     return s
 
 
@@ -168,11 +202,16 @@ def main(argv=None) -> list[dict]:
     p.add_argument("--calls", type=int, default=1, help="traced chunk calls")
     p.add_argument("--chunk-epochs", type=int, default=1, help="epochs per traced chunk")
     p.add_argument("--ppo", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--env-override", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--matmul-precision", default=None, choices=["default", "high", "highest"])
     p.add_argument("--out", default="/tmp/demoppo_profile")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     overrides = tp._ppo_overrides(p, args.ppo)
-    env, note = tp.resolve_env(args.env)
+    env_overrides = tp._env_overrides(p, args.env_override)
+    if args.matmul_precision:
+        jax.config.update("jax_default_matmul_precision", args.matmul_precision)
+    env, note = tp.resolve_env(args.env, env_overrides)
     if env is None:
         p.error(note)
     shape = tp.preset_shape(args.preset, args.env)
@@ -188,7 +227,8 @@ def main(argv=None) -> list[dict]:
         demos, _ = tp.load_demos(None, args.env, env.observation_size, env.action_size, 20_000)
         todo.append((args.lfd_ratio, demos, f"ours lfd {args.lfd_ratio:g}"))
     for ratio, demos, label in todo:
-        cfg = tp.make_config(args.env, shape, ep_len, ratio=ratio, ppo_overrides=overrides)
+        cfg = tp.make_config(args.env, shape, ep_len, ratio=ratio, ppo_overrides=overrides,
+                             env_overrides=env_overrides)  # fmt: skip
         title = f"{args.env} {label} {args.preset} n={shape.num_envs}"
         s = profile(cfg, demos, out, args.calls, title)
         print(format_summary(s, title), flush=True)

@@ -5,6 +5,7 @@
 # (pytest carried in .whl: ../shared/device/fetch-wheels.sh pytest pluggy iniconfig pygments
 # packaging pytest-xdist execnet pytest-timeout; without xdist the tests run in one process).
 #   usage: bash bench/gpu/smoke.sh            # ~5 minutes; $OUT/smoke.log, $OUT/smoke-*.json
+#          RUNS=0 PT=300 bash bench/gpu/smoke.sh   # the tests only
 #          PRELUDE=/dev/null ST=120 bash bench/gpu/smoke.sh   (a CPU dry run with the venv)
 source ${PRELUDE:-bench/gpu/prelude.sh}
 OUT=${OUT:-/tmp/smoke-out}; S=/tmp/smoke; rm -rf $S; mkdir -p $OUT $S
@@ -18,10 +19,12 @@ run() {  # run NAME ARGS...: one CLI run, its exit code, first-chunk time and fi
   grep -e "first chunk" -e "final eval" -e "Error" -e "error:" $S/$name.log | tail -4 | tee -a $LOG
   [ -f $S/$name/summary.json ] && cp $S/$name/summary.json $OUT/smoke-$name.json
 }
+if [ "${RUNS:-1}" = 1 ]; then  # RUNS=0: the tests only
 run ant env=ant preset=massive total_steps=50000000 time_limit_s=60 num_eval_envs=16 \
   logging.run_dir=$S/ant $Q $ANT
 run ant-resumed resume=$S/ant time_limit_s=20 $Q
 run quickstart 'lfd_sweep=[0,0.4]' total_steps=8000 logging.run_dir=$S/quickstart $Q
+fi
 t0=$SECONDS
 # pyproject's addopts spread the tests over xdist workers; without xdist, one process
 python3 -c "import xdist" 2> /dev/null && XD="" || XD="-o addopts=-ra"
