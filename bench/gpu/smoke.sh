@@ -28,7 +28,10 @@ fi
 t0=$SECONDS
 # pyproject's addopts spread the tests over xdist workers; without xdist, one process
 python3 -c "import xdist" 2> /dev/null && XD="" || XD="-o addopts=-ra"
-timeout ${PT:-200} python3 -m pytest -q -p no:cacheprovider $XD tests/test_losses.py tests/test_gae.py \
-  tests/test_kmeans.py tests/test_lfd.py tests/test_guidance.py tests/test_config_defaults.py \
-  tests/test_train_probe.py tests/test_executables.py 2>&1 | grep -v -i -e warp -e "warn" | tail -30 | tee -a $LOG
-echo "=== pytest: exit ${PIPESTATUS[0]} after $((SECONDS - t0)) s" | tee -a $LOG
+timeout ${PT:-200} python3 -m pytest -q -p no:cacheprovider $XD --tb=short tests/test_losses.py \
+  tests/test_gae.py tests/test_kmeans.py tests/test_lfd.py tests/test_guidance.py \
+  tests/test_config_defaults.py tests/test_train_probe.py tests/test_executables.py 2>&1 \
+  | grep -v -i -e warp -e "warn" > $OUT/pytest.log
+RC=${PIPESTATUS[0]}
+grep -e "^FAILED" -e "^ERROR" -e " passed" -e " failed" $OUT/pytest.log | tee -a $LOG
+echo "=== pytest: exit $RC after $((SECONDS - t0)) s" | tee -a $LOG

@@ -38,9 +38,15 @@ class KMeansResult:
     iterations: jax.Array  # [] int32 Lloyd iterations run
 
 
+# full float32 matmuls whatever jax_default_matmul_precision says: at a GPU's default (TF32) the
+# expansion |x|^2 - 2 x.c + |c|^2 loses the distances of points far from the origin
+_EXACT = jax.lax.Precision.HIGHEST
+
+
 def sq_distances(x: jax.Array, c: jax.Array) -> jax.Array:
     """[N, D], [K, D] -> [N, K] squared Euclidean distances (clamped at 0)."""
-    d = jnp.sum(x * x, -1)[:, None] - 2.0 * x @ c.T + jnp.sum(c * c, -1)[None, :]
+    xc = jnp.matmul(x, c.T, precision=_EXACT)
+    d = jnp.sum(x * x, -1)[:, None] - 2.0 * xc + jnp.sum(c * c, -1)[None, :]
     return jnp.maximum(d, 0.0)
 
 
@@ -95,7 +101,7 @@ def kmeans(
         a = assign(c)
         onehot = jax.nn.one_hot(a, k, dtype=x.dtype)  # [N, K]
         counts = onehot.sum(0)
-        sums = onehot.T @ x
+        sums = jnp.matmul(onehot.T, x, precision=_EXACT)
         new = jnp.where(counts[:, None] > 0, sums / jnp.maximum(counts, 1.0)[:, None], c)
         return new
 
