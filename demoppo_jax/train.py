@@ -98,6 +98,13 @@ def _cheap_compile() -> dict | None:
     return known_options(CHEAP_CPU_COMPILE) if jax.default_backend() == "cpu" else None
 
 
+def _jit_pair(fn, options: dict | None, **jit_kw):
+    """(jit(fn) compiled with ``options``, the plain jit for nested calls, where compile options
+    cannot go; None when there are no options: two equal jits would share one cache)."""
+    jitted = jax.jit(fn, compiler_options=options, **jit_kw)
+    return jitted, (None if not options else jax.jit(fn, **jit_kw))
+
+
 def _optimizer(lr: float | jax.Array, max_grad_norm: float):
     # a traced (swept) step size enters as a constant schedule: same arithmetic as a float
     tx = optax.adam(lr if isinstance(lr, float) else (lambda _: lr))
@@ -459,8 +466,8 @@ class Trainer:
         """jit: reset keys [R, N, 2] -> the envs' (first states, reset pool), each [R, N, ...]:
         the one compiled MJX reset that init and eval share (one program for N = num_envs =
         num_eval_envs), instead of two MJX forwards inside each of their programs."""
-        fn = jax.vmap(self.env.initial_states)
-        return self._stored(jax.jit(fn, compiler_options=_cheap_compile()), "reset", jax.jit(fn))
+        return self._stored(*_jit_pair(jax.vmap(self.env.initial_states), _cheap_compile()),
+                            "reset")  # fmt: skip
 
     @functools.cached_property
     def _init_env_keys(self):
@@ -493,9 +500,8 @@ class Trainer:
 
         # BC pre-training runs thousands of SGD steps: compiled normally
         cheap = None if self.guidance.pretrains() else _cheap_compile()
-        out = self._state_shardings(fn)
-        jitted = self._stored(jax.jit(fn, out_shardings=out, compiler_options=cheap), "init",
-                              jax.jit(fn, out_shardings=out))  # fmt: skip
+        jitted = self._stored(*_jit_pair(fn, cheap, out_shardings=self._state_shardings(fn)),
+                              "init")  # fmt: skip
 
         def init_runs(keys, ratios, hparams=None):
             hparams = self.run_hparams() if hparams is None else hparams
@@ -564,12 +570,10 @@ class Trainer:
     def _with_env_options(self, fn, name: str, eval_envs=False, **jit_kw) -> executables.Stored:
         """``_stored(jit(fn))`` compiled with the env's ``compiler_options`` (nested calls go to
         a plain jit: compile options are top-level only)."""
-        options = compiler_options(self.env)
-        nested = None if options is None else jax.jit(fn, **jit_kw)
-        jitted = jax.jit(fn, compiler_options=options, **jit_kw)
-        return self._stored(jitted, name, nested, eval_envs=eval_envs)
+        jitted, nested = _jit_pair(fn, compiler_options(self.env), **jit_kw)
+        return self._stored(jitted, nested, name, eval_envs=eval_envs)
 
-    def _stored(self, jitted, name: str, nested=None, eval_envs=False) -> executables.Stored:
+    def _stored(self, jitted, nested, name: str, eval_envs=False) -> executables.Stored:
         """``jitted`` with its executables kept on disk (``executables``), keyed by the config
         (less what its program does not read: total_steps, and num_eval_envs outside eval) and
         the env's wrapper classes."""

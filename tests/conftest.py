@@ -66,6 +66,13 @@ def reach_demos() -> DemoFrames:
 
 
 @pytest.fixture(scope="session")
+def cross_program() -> dict:
+    """``assert_allclose`` tolerances for one computation compiled as two programs: equal bit for
+    bit on XLA:CPU; on a GPU the two programs' fusions round differently (about 1e-7 relative)."""
+    return dict(rtol=0, atol=0) if jax.default_backend() == "cpu" else dict(rtol=1e-5, atol=1e-7)
+
+
+@pytest.fixture(scope="session")
 def two_cpu_devices_env() -> dict:
     """The environment of a subprocess that sees 2 forced host CPU devices (and the suite's
     XLA_FLAGS)."""

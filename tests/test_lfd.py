@@ -105,7 +105,7 @@ def test_partial_ratio_samples_floor_ratio_n(setup):
     assert float(m["lfd/selected"]) == 16
 
 
-def test_far_demos_select_nothing_and_loss_is_ppo(setup):
+def test_far_demos_select_nothing_and_loss_is_ppo(setup, cross_program):
     net, pp, _, norm, e_obs, e_act = setup
     dp, m = _select(setup, CFG, _demos(e_obs + 100.0, e_act), 1.0)
     np.testing.assert_array_equal(np.asarray(dp.mask), np.zeros(N))
@@ -121,10 +121,10 @@ def test_far_demos_select_nothing_and_loss_is_ppo(setup):
     kw = dict(networks=net, clip_eps=0.2, entropy_coef=0.0, lfd_coef=1.0)
     loss_dp, m_dp = jax.jit(lambda d: losses.policy_loss(pp, norm, batch, d, **kw))(dp)
     loss_ppo, m_ppo = jax.jit(lambda: losses.policy_loss(pp, norm, batch, None, **kw))()
-    assert np.array_equal(np.asarray(loss_dp), np.asarray(loss_ppo))
+    np.testing.assert_allclose(loss_dp, loss_ppo, **cross_program)
     assert float(m_dp["lfd/loss"]) == 0.0
-    assert np.array_equal(
-        np.asarray(m_dp["train/policy_loss"]), np.asarray(m_ppo["train/policy_loss"])
+    np.testing.assert_allclose(
+        m_dp["train/policy_loss"], m_ppo["train/policy_loss"], **cross_program
     )
 
 

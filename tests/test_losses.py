@@ -141,7 +141,7 @@ def _lfd_term(p, norm, dp, net):
     return weighted_loglik(dp, net.raw_log_prob(dp.raw_action, mean, log_std), "unclipped", 0.2)
 
 
-def test_lfd_term_zero_mask_is_exactly_zero_and_loss_is_ppo():
+def test_lfd_term_zero_mask_is_exactly_zero_and_loss_is_ppo(cross_program):
     net, pp, norm, dp, batch = _tiny_net_and_data([0.0] * 6)
     term, _ = jax.jit(lambda p: _lfd_term(p, norm, dp, net))(pp)
     assert float(term) == 0.0
@@ -159,12 +159,12 @@ def test_lfd_term_zero_mask_is_exactly_zero_and_loss_is_ppo():
         lambda p: jax.value_and_grad(ploss, has_aux=True)(p, norm, batch, None),
         compiler_options=default,
     )(pp)
-    assert np.array_equal(np.asarray(loss_dp), np.asarray(loss_ppo))
+    np.testing.assert_allclose(loss_dp, loss_ppo, **cross_program)
     assert float(m_dp["lfd/loss"]) == 0.0
     for k, v in m_ppo.items():
-        assert np.array_equal(np.asarray(m_dp[k]), np.asarray(v)), k
+        np.testing.assert_allclose(m_dp[k], v, **cross_program, err_msg=k)
     # ... and so are the gradients.
-    jax.tree.map(lambda a, b: np.testing.assert_array_equal(a, b), g_dp, g_ppo)
+    jax.tree.map(lambda a, b: np.testing.assert_allclose(a, b, **cross_program), g_dp, g_ppo)
 
 
 def test_policy_loss_with_dp_is_ppo_plus_lfd_term():

@@ -16,6 +16,13 @@ from demoppo_jax.train import make_train
 # ------------------------------------------------------------------------------------------
 # configs
 
+# On a GPU the networks run in full float32 here (its default is TF32 matmuls, which a batched
+# and an unbatched program round differently), and training runs compiled as two programs agree
+# to float rounding grown over 20 epochs, not to XLA:CPU's 1e-5.
+_ON_CPU = jax.default_backend() == "cpu"
+_NET = {} if _ON_CPU else {"network_precision": "highest"}
+_RUNS_TOL = dict(rtol=1e-5, atol=1e-6) if _ON_CPU else dict(rtol=1e-3, atol=1e-5)
+
 REACH_PPO = PPOConfig(
     num_envs=8,
     unroll_length=16,
@@ -27,6 +34,7 @@ REACH_PPO = PPOConfig(
     target_kl=0.0,
     policy_hidden=(16,),
     value_hidden=(16,),
+    **_NET,
 )
 REACH = TrainConfig(
     env="probe_reach",
@@ -38,7 +46,7 @@ REACH = TrainConfig(
 EP_LEN = 8  # probe_reach default episode length
 
 SMALL_PPO = PPOConfig(
-    num_envs=4, unroll_length=8, update_epochs=2, policy_hidden=(8,), value_hidden=(8,)
+    num_envs=4, unroll_length=8, update_epochs=2, policy_hidden=(8,), value_hidden=(8,), **_NET
 )
 SMALL_LFD = LfDConfig(ratio=0.3, num_clusters=3, kmeans_iters=5, advantage="td")
 SMALL = TrainConfig(
@@ -150,9 +158,9 @@ def test_vmapped_seeds_differ_and_equal_solo_runs(reach, two_seeds):
             np.testing.assert_array_equal(keys[0], jax.random.PRNGKey(1))
             state1, m1, _ = _run(solo, keys=keys)
         for k, v in _train_metrics(m1).items():
-            np.testing.assert_allclose(t2[k][i], v[0], rtol=1e-5, atol=1e-6, err_msg=k)
+            np.testing.assert_allclose(t2[k][i], v[0], **_RUNS_TOL, err_msg=k)
         jax.tree.map(
-            lambda a, b, i=i: np.testing.assert_allclose(a[i], b[0], rtol=1e-5, atol=1e-6),
+            lambda a, b, i=i: np.testing.assert_allclose(a[i], b[0], **_RUNS_TOL),
             state2.policy_params,
             state1.policy_params,
         )
