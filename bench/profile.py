@@ -9,6 +9,7 @@ counts and device milliseconds per stage, and the device's busy vs idle share of
 (idle = launch gaps and host round-trips, e.g. while-loop predicates).
 
     python bench/profile.py --env ant --preset brax --out /tmp/prof            # GPU
+    python bench/profile.py --env ant --preset brax --name-kernels --out /tmp/prof
     python bench/profile.py --env hopper --preset tiny --out /tmp/prof         # CPU smoke
     python bench/profile.py --env hopper --preset paper --ppo unroll_length=20 \\
         --env-override ls_iterations=4 --out /tmp/prof   # 20 env steps of the paper preset
@@ -21,6 +22,7 @@ import collections
 import dataclasses
 import gzip
 import json
+import os
 import re
 import sys
 import time
@@ -106,7 +108,9 @@ def summarize(
             continue
         if not hlo:
             continue
-        key = classify(names.get(hlo, ""))
+        # a command buffer (a CUDA graph of fused kernels) has no HLO instruction of its name
+        unnamed = hlo not in names and hlo.startswith("command_buffer")
+        key = ("command_buffer", "-") if unnamed else classify(names.get(hlo, ""))
         by[key][0] += 1
         by[key][1] += e["dur"]
         ops[hlo][0] += 1
@@ -204,9 +208,14 @@ def main(argv=None) -> list[dict]:
     p.add_argument("--ppo", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--env-override", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--matmul-precision", default=None, choices=["default", "high", "highest"])
+    p.add_argument("--name-kernels", action="store_true",
+                   help="GPU command buffers off: every kernel maps to its stage")  # fmt: skip
     p.add_argument("--out", default="/tmp/demoppo_profile")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
+    if args.name_kernels:  # read when the backend starts, i.e. before the first computation
+        flags = os.environ.get("XLA_FLAGS", "")
+        os.environ["XLA_FLAGS"] = f"{flags} --xla_gpu_enable_command_buffer=".strip()
     overrides = tp._ppo_overrides(p, args.ppo)
     env_overrides = tp._env_overrides(p, args.env_override)
     if args.matmul_precision:

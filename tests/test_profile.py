@@ -55,20 +55,28 @@ def test_summarize_hand_computed():
         ev(1, 9, 0.0, 31.0, "jit_f"),  # module summary line: not a kernel
         ev(1, 7, 0.0, 10.0, "k1", "f1"), ev(1, 7, 5.0, 10.0, "k2", "f2"),
         ev(1, 7, 20.0, 5.0, "k3", "f3"), ev(1, 7, 30.0, 1.0, "MemcpyDtoH"),
+        ev(1, 7, 40.0, 2.0, "cb", "command_buffer_4"),
+        ev(1, 7, 43.0, 2.0, "cb", "command_buffer_4"),
         ev(2, 1, 0.0, 99.0, "host", "f1"),
     ]}  # fmt: skip
     names = {"f1": "jit/collect/env_step/physics/x", "f2": "jit/sgd/value_grad/y"}
     s = prof.summarize(trace, names, wall_s=100e-6, calls=1)
-    # busy = union of [0,15], [20,25], [30,31] = 21 us; span 31 us; host events and the
-    # module-summary line ignored
-    assert s["device_busy_ms_per_call"] == pytest.approx(21e-3)
-    assert s["device_span_ms_per_call"] == pytest.approx(31e-3)
+    # busy = union of [0,15], [20,25], [30,31], [40,42], [43,45] = 25 us; span 45 us; host
+    # events and the module-summary line ignored
+    assert s["device_busy_ms_per_call"] == pytest.approx(25e-3)
+    assert s["device_span_ms_per_call"] == pytest.approx(45e-3)
     assert s["memcpy"] == {"count": 1, "ms": pytest.approx(1e-3)}
     rows = {(r["stage"], r["part"]): r for r in s["rows"]}
     assert rows[("collect", "physics")]["device_ms"] == pytest.approx(10e-3)
     assert rows[("sgd", "value_grad")]["kernels"] == 1
     assert rows[("other", "-")]["device_ms"] == pytest.approx(5e-3)
     assert "| collect | physics | 1 | 0.01 |" in prof.format_summary(s, "t")
+    # a command buffer has no HLO instruction of its name: its own row, not "other"
+    cb = rows[("command_buffer", "-")]
+    assert cb["kernels"] == 2 and cb["device_ms"] == pytest.approx(4e-3)
+    assert s["kernels_per_call"] == 5 and s["max_op_executions_per_call"] == 2
+    assert [r["hlo_op"] for r in s["top_ops"]][2:] == ["f3", "command_buffer_4"]
+    assert s["top_ops"][3]["count"] == 2
 
 
 @pytest.mark.timeout(300)
