@@ -95,6 +95,7 @@ def summarize(
     by = collections.defaultdict(lambda: [0, 0.0])
     ops = collections.defaultdict(lambda: [0, 0.0])  # HLO op -> count, us
     memcpy = [0, 0.0]
+    memcpy_kinds = collections.Counter()
     intervals = []
     for e in evs:
         nm, args = e.get("name", ""), e.get("args") or {}
@@ -105,6 +106,7 @@ def summarize(
         if "memcpy" in nm.lower():
             memcpy[0] += 1
             memcpy[1] += e["dur"]
+            memcpy_kinds[nm] += 1  # the event's name gives the direction (DtoH, DtoD, ...)
             continue
         if not hlo:
             continue
@@ -137,7 +139,11 @@ def summarize(
         "wall_ms_per_call": wall_s * 1e3 / calls,
         "device_span_ms_per_call": span_us / 1e3 / calls,
         "device_busy_ms_per_call": busy_us / 1e3 / calls,
-        "memcpy": {"count": memcpy[0] // calls, "ms": memcpy[1] / 1e3 / calls},
+        "memcpy": {
+            "count": memcpy[0] // calls,
+            "ms": memcpy[1] / 1e3 / calls,
+            "by_name": {k: n // calls for k, n in memcpy_kinds.most_common()},
+        },
         "rows": rows,
     }
 
@@ -146,7 +152,8 @@ def format_summary(s: dict, title: str) -> str:
     busy, wall = s["device_busy_ms_per_call"], s["wall_ms_per_call"]
     lines = [f"## {title}",
              f"wall {wall:.1f} ms/call; device busy {busy:.1f} ms ({busy / max(wall, 1e-9):.0%}); "
-             f"memcpy {s['memcpy']['count']} x, {s['memcpy']['ms']:.2f} ms",
+             f"memcpy {s['memcpy']['count']} x, {s['memcpy']['ms']:.2f} ms "
+             f"{s['memcpy'].get('by_name', {})}",
              "| stage | part | kernels/call | device ms/call |", "|---|---|---|---|"]  # fmt: skip
     for r in s["rows"]:
         lines.append(f"| {r['stage']} | {r['part']} | {r['kernels']} | {r['device_ms']:.2f} |")
@@ -178,7 +185,7 @@ def profile(config, demos, out: Path, calls: int, title: str) -> dict:
     for _ in range(2):  # first call + warm-up
         state, _ = compiled(state, d)
     jax.block_until_ready(state)
-    tdir = out / title.replace(" ", "_")
+    tdir = out / re.sub(r"[^\w.-]+", "_", title)
     jax.profiler.start_trace(str(tdir), create_perfetto_trace=True)
     t0 = time.perf_counter()
     for _ in range(calls):

@@ -65,7 +65,7 @@ def test_summarize_hand_computed():
     # events and the module-summary line ignored
     assert s["device_busy_ms_per_call"] == pytest.approx(25e-3)
     assert s["device_span_ms_per_call"] == pytest.approx(45e-3)
-    assert s["memcpy"] == {"count": 1, "ms": pytest.approx(1e-3)}
+    assert s["memcpy"] == {"count": 1, "ms": pytest.approx(1e-3), "by_name": {"MemcpyDtoH": 1}}
     rows = {(r["stage"], r["part"]): r for r in s["rows"]}
     assert rows[("collect", "physics")]["device_ms"] == pytest.approx(10e-3)
     assert rows[("sgd", "value_grad")]["kernels"] == 1
