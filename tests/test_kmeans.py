@@ -146,3 +146,25 @@ def test_nearest_distance_vs_numpy():
     d0 = km.nearest_distance(jnp.asarray(c[:3]), jnp.asarray(c))
     np.testing.assert_allclose(d0, 0.0, atol=2e-3)
     assert np.all(np.isfinite(np.asarray(d0)))
+
+
+def _dot_precisions(jaxpr):
+    """Every dot_general's precision in a jaxpr and its sub-jaxprs (loops, conds)."""
+    for eqn in jaxpr.eqns:
+        if eqn.primitive.name == "dot_general":
+            yield eqn.params["precision"]
+        for p in eqn.params.values():
+            for sub in p if isinstance(p, (tuple, list)) else [p]:
+                inner = getattr(sub, "jaxpr", sub)
+                if hasattr(inner, "eqns"):
+                    yield from _dot_precisions(inner)
+
+
+def test_distances_and_centroids_are_full_float32_whatever_the_global_precision():
+    # a GPU's default matmul precision is TF32, which loses far points' distances in
+    # |x|^2 - 2 x.c + |c|^2; K-means' matmuls carry their own precision
+    x = jnp.ones((6, 3))
+    with jax.default_matmul_precision("bfloat16"):
+        jaxpr = jax.make_jaxpr(lambda x: km.kmeans(jax.random.PRNGKey(0), x, 2))(x).jaxpr
+    highest = jax.lax.Precision.HIGHEST
+    assert list(_dot_precisions(jaxpr)) == [(highest, highest)] * 3
