@@ -285,6 +285,18 @@ def test_init_and_eval_share_one_reset_program():
     assert (counting.resets, counting.steps) == (1, 1)
 
 
+def test_a_program_without_compile_options_is_counted_once(monkeypatch):
+    """Without compile options (as on a GPU) the store keeps no second, equal jit for nested
+    calls: two equal jits share one cache, which ``_cache_size`` would count twice."""
+    from demoppo_jax import train
+
+    monkeypatch.setattr(train, "_cheap_compile", lambda: None)
+    t = make_train(SMALL)
+    t.initial_states(t._init_env_keys(t.run_keys()))
+    assert t.initial_states.nested is t.initial_states.jitted
+    assert t.initial_states._cache_size() == 1
+
+
 def test_initial_states_are_the_two_resets_of_reset_keys():
     """``initial_states`` (one reset of 2B envs) gives ``reset``'s first states and pool as two
     separate B-env resets of its keys' 2nd and 3rd splits would (the keys of earlier commits)."""
