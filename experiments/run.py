@@ -291,8 +291,17 @@ class RunSession:
             self.state, progress, self.step = ckpt.restore(self.run_dir, abstract, warn=_warn)
         except ckpt.CheckpointError as e:
             raise UserError(f"resume={self.run_dir}: {e}") from None
-        self.start_chunk = int(progress["chunk"]) + 1
-        self.resume_epoch = int(progress["epoch"])
+        self.resume_epoch, config = int(progress["epoch"]), self.config
+        c = config.chunk_epochs  # min(epochs_per_chunk, the run's epochs): longer when extended
+        if self.resume_epoch < config.num_epochs and self.resume_epoch % c:
+            raise UserError(
+                f"resume={self.run_dir}: the run has {self.resume_epoch} epoch(s), fewer than "
+                f"one chunk (epochs_per_chunk={config.epochs_per_chunk}), so total_steps="
+                f"{config.total_steps} would continue it in chunks of {c} epochs from epoch "
+                f"{self.resume_epoch}; a run shorter than one chunk cannot be extended: start a "
+                "new run with the longer total_steps"
+            )
+        self.start_chunk = self.resume_epoch // c
         self.skipped = [s for s in ckpt.checkpoint_steps(self.run_dir) if s > self.step]
 
     def already_finished(self) -> bool:

@@ -127,6 +127,21 @@ def test_resume_of_a_finished_run_changes_nothing(full_run, capsys):
     assert _snapshot(d) == before  # summary.json, metrics.csv, checkpoints: untouched
 
 
+def test_extending_a_run_shorter_than_one_chunk_is_refused(tmp_path):
+    # 1 epoch, so its chunk was 1 epoch; 3 epochs make chunks of 2, which epoch 1 cannot start
+    d = tmp_path / "short"
+    assert _train(BASE + ["total_steps=32", f"logging.run_dir={d}"])["epochs"] == 1
+    before = _snapshot(d)
+    with pytest.raises(
+        UserError,
+        match=r"the run has 1 epoch\(s\), fewer than one chunk "
+        r"\(epochs_per_chunk=2\), so total_steps=96 would continue it in chunks "
+        r"of 2 epochs from epoch 1; a run shorter than one chunk cannot be extended",
+    ):
+        _train(["resume=" + str(d), "total_steps=96"])  # fmt: skip
+    assert _snapshot(d) == before
+
+
 def test_resume_with_other_env_is_refused(full_run):
     d, _ = full_run
     before = _snapshot(d)
