@@ -135,7 +135,7 @@ def summarize(
                 "device_ms": t / 1e3 / calls,
             }
             for h, (n, t) in top
-        ],  # fmt: skip
+        ],
         "wall_ms_per_call": wall_s * 1e3 / calls,
         "device_span_ms_per_call": span_us / 1e3 / calls,
         "device_busy_ms_per_call": busy_us / 1e3 / calls,
@@ -153,7 +153,7 @@ def format_summary(s: dict, title: str) -> str:
     lines = [f"## {title}",
              f"wall {wall:.1f} ms/call; device busy {busy:.1f} ms ({busy / max(wall, 1e-9):.0%}); "
              f"memcpy {s['memcpy']['count']} x, {s['memcpy']['ms']:.2f} ms "
-             f"{s['memcpy'].get('by_name', {})}",
+             f"{s['memcpy']['by_name']}",
              "| stage | part | kernels/call | device ms/call |", "|---|---|---|---|"]  # fmt: skip
     for r in s["rows"]:
         lines.append(f"| {r['stage']} | {r['part']} | {r['kernels']} | {r['device_ms']:.2f} |")
@@ -165,7 +165,7 @@ def format_summary(s: dict, title: str) -> str:
             f"memcpys; most executed op {s['max_op_executions_per_call'] / n:.0f} x"
         )
     lines += ["| top ops | count/call | device ms/call | op_name (tail) |", "|---|---|---|---|"]
-    for r in s.get("top_ops", []):
+    for r in s["top_ops"]:
         lines.append(
             f"| {r['hlo_op']} | {r['count']} | {r['device_ms']:.2f} | {r['op_name'][-70:]} |"
         )

@@ -314,7 +314,7 @@ def test_initial_states_are_the_two_resets_of_reset_keys():
     np.testing.assert_array_equal(s.info["reset_rng"], k[:, 0])
 
 
-@pytest.mark.skipif(jax.default_backend() != "cpu", reason="an env's CPU options: CPU programs")
+@pytest.mark.skipif(not _ON_CPU, reason="an env's CPU options: CPU programs")
 def test_an_envs_cpu_compiler_options_reach_every_program_that_steps_it():
     """An env class's ``CPU_COMPILER_OPTIONS`` (JAKA's: no fusion emitters) are what the chunk,
     eval and demo-recording programs compile with, through any wrapper; other envs get None
