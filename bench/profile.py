@@ -179,17 +179,18 @@ def profile(config, demos, out: Path, calls: int, title: str) -> dict:
     state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
     d = trainer.demos
     t0 = time.perf_counter()
-    compiled = trainer.chunk.lower(state, d).compile()
+    program, args = trainer.chunk.args(state, d)  # the reset pools are an input (or none)
+    compiled = program.lower(*args).compile()
     compile_s = time.perf_counter() - t0
     names = op_names(compiled.as_text())
     for _ in range(2):  # first call + warm-up
-        state, _ = compiled(state, d)
+        state, _ = compiled(*trainer.chunk.args(state, d)[1])
     jax.block_until_ready(state)
     tdir = out / re.sub(r"[^\w.-]+", "_", title)
     jax.profiler.start_trace(str(tdir), create_perfetto_trace=True)
     t0 = time.perf_counter()
     for _ in range(calls):
-        state, _ = compiled(state, d)
+        state, _ = compiled(*trainer.chunk.args(state, d)[1])
     jax.block_until_ready(state)
     wall = time.perf_counter() - t0
     jax.profiler.stop_trace()

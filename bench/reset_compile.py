@@ -1,9 +1,10 @@
-"""Compile and run time of the trainer's shared reset program (``Trainer.initial_states``: one
-batched MJX reset of 2 x runs x envs) under XLA compile options, CPU or GPU.
+"""Compile and run time of the trainer's shared reset program (``Trainer.resets``: one batched
+MJX reset of 2 x runs x envs) under XLA compile options, CPU or GPU.
 
 ``train.CHEAP_CPU_COMPILE`` (no fusion emitters, backend optimisation level 0) is what the
-trainer uses on the CPU for this program and for a plain init: they run once, or once per
-chunk for milliseconds, so a start waits for their compile, not their run.
+trainer uses on the CPU for this program and for a plain init: they run once, or a few times
+per chunk (its epochs' reset pools) for milliseconds, so a start waits for their compile, not
+their run.
 
     python bench/reset_compile.py --env hopper --runs 10 --envs 4
 """

@@ -25,8 +25,10 @@ class Transition:
     metrics: dict  # the env's own per-step ``state.metrics`` (task terms, distances, contacts)
 
 
-def unroll(env, networks, policy_params, normalizer, env_state: State, key, length: int):
-    """Collects ``length`` steps from the batched ``env`` (an ``envs.TrainingEnv``)."""
+def unroll(env, networks, policy_params, normalizer, env_state: State, key, length: int,
+           pool=None):  # fmt: skip
+    """Collects ``length`` steps from the batched ``env`` (an ``envs.TrainingEnv``), after a
+    reset-pool refresh (``pool``: its states, computed elsewhere; ``TrainingEnv.refresh``)."""
 
     def step(state: State, k):
         with jax.named_scope("policy"):
@@ -50,7 +52,7 @@ def unroll(env, networks, policy_params, normalizer, env_state: State, key, leng
         return nstate, tr
 
     with jax.named_scope("reset_pool"):
-        env_state = env.refresh(env_state)  # fresh initial states for envs that end this epoch
+        env_state = env.refresh(env_state, pool)  # fresh initial states for envs that end
     return jax.lax.scan(step, env_state, jax.random.split(key, length))
 
 

@@ -88,10 +88,12 @@ def _keep_where(cond: jax.Array, old, new):
     return jax.tree.map(lambda o, n: jnp.where(cond, o, n), old, new)
 
 
-# CPU compile options for programs that run once (a plain init) or once per chunk for a few
-# milliseconds (the MJX reset): a start waits for their compile, not their run (hopper's reset
-# of 10 x 4 envs: 18.6 s -> 5.3 s to compile, 5 -> 22 ms to run; bench/reset_compile.py)
+# CPU compile options for programs that run once (a plain init) or a few times per chunk for a
+# few milliseconds (the MJX reset): a start waits for their compile, not their run (hopper's
+# reset of 10 x 4 envs: 18.6 s -> 5.3 s to compile, 5 -> 22 ms to run; bench/reset_compile.py)
 CHEAP_CPU_COMPILE = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 0}
+# the most a chunk's reset pools may take when computed outside its program (Trainer.chunk)
+POOL_BYTES = 256 << 20
 
 
 def _cheap_compile() -> dict | None:
@@ -191,12 +193,13 @@ class Trainer:
         group, name = key.split(".")
         return {getattr(getattr(self.config.at(g), group), name) for g in self.config.grid}
 
-    def epoch(self, ts: TrainingState, demos: DemoFrames | None = None):
-        """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars)."""
+    def epoch(self, ts: TrainingState, demos: DemoFrames | None = None, pool=None):
+        """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars).
+        ``pool``: the epoch's reset-pool refresh, computed elsewhere (``chunk_pools``)."""
         key, k_roll, k_lfd, k_sgd = jax.random.split(ts.key, 4)
         # named scopes tag the HLO ops of each stage (bench/profile.py sums GPU time by them)
         with jax.named_scope("collect"):
-            env_state, traj = self.collect(ts, k_roll)
+            env_state, traj = self.collect(ts, k_roll, pool)
         with jax.named_scope("prepare"):
             normalizer, batch, aux = self.prepare(ts, traj)
         with jax.named_scope("demo_batch"):
@@ -256,11 +259,11 @@ class Trainer:
         return new, metrics
 
     # --- the stages of an epoch (separate methods so bench/throughput.py can time each) ----
-    def collect(self, ts: TrainingState, key: jax.Array):
+    def collect(self, ts: TrainingState, key: jax.Array, pool=None):
         """Rollout of ``unroll_length`` steps of every env: (env state, trajectory [T, B])."""
         env_state, traj = acting.unroll(
             self.env, self.networks, ts.policy_params, ts.normalizer, ts.env_state, key,
-            self.config.ppo.unroll_length,
+            self.config.ppo.unroll_length, pool,
         )  # fmt: skip
         return self._constrain_envs(env_state), traj
 
@@ -420,9 +423,10 @@ class Trainer:
         spec = NamedSharding(self.mesh, PartitionSpec("data"))
         return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, spec), env_state)
 
-    def run_epochs(self, ts: TrainingState, demos, num_epochs: int):
-        """``num_epochs`` epochs of one run in a lax.scan; metrics stacked [num_epochs]."""
-        return jax.lax.scan(lambda s, _: self.epoch(s, demos), ts, None, length=num_epochs)
+    def run_epochs(self, ts: TrainingState, demos, num_epochs: int, pools=None):
+        """``num_epochs`` epochs of one run in a lax.scan; metrics stacked [num_epochs].
+        ``pools``: the epochs' reset-pool refreshes (``chunk_pools``), [num_epochs] each."""
+        return jax.lax.scan(lambda s, p: self.epoch(s, demos, p), ts, pools, length=num_epochs)
 
     def train(self, key: jax.Array, lfd_ratio: float | jax.Array | None = None, hparams=None):
         """Pure full training of one run: ``jax.jit(jax.vmap(trainer.train))(keys)`` works."""
@@ -462,12 +466,59 @@ class Trainer:
         return out
 
     @functools.cached_property
-    def initial_states(self):
-        """jit: reset keys [R, N, 2] -> the envs' (first states, reset pool), each [R, N, ...]:
-        the one compiled MJX reset that init and eval share (one program for N = num_envs =
-        num_eval_envs), instead of two MJX forwards inside each of their programs."""
-        return self._stored(*_jit_pair(jax.vmap(self.env.initial_states), _cheap_compile()),
-                            "reset")  # fmt: skip
+    def resets(self):
+        """jit: reset keys [R, M, 2] -> the envs' fresh states [R, M, ...]: the one compiled MJX
+        reset that init, eval and the chunks' reset pools share (one program for M = 2 x
+        num_envs: init's and eval's first states and pools, two epochs' pools of a chunk),
+        instead of MJX forwards inside each of their programs."""
+        fn = jax.vmap(self.env.inner_reset)
+        return self._stored(*_jit_pair(fn, _cheap_compile()), "reset")
+
+    @functools.cached_property
+    def _initial_keys(self):
+        return jax.jit(jax.vmap(self.env.initial_keys))
+
+    def initial_states(self, keys: jax.Array):
+        """Reset keys [R, N, 2] -> the envs' first states and reset pool [R, 2N, ...]
+        (``TrainingEnv.initial_states``), from the shared reset program."""
+        return self.resets(self._initial_keys(keys))
+
+    @functools.cached_property
+    def _pool_keys(self):
+        """jit: the envs' ``reset_rng`` [R, N, 2] -> a chunk's reset-pool refreshes: the epochs'
+        next ``reset_rng`` [R, n, N, 2] and their pools' reset keys in pieces of [R, 2N, 2]
+        (the reset program's shape; the last piece padded)."""
+        n, b = self.config.chunk_epochs, self.config.ppo.num_envs
+
+        def refresh(rng, _):  # as ``TrainingEnv.refresh`` draws them
+            nxt, keys = self.env.pool_keys(rng)
+            return nxt, (nxt, keys)
+
+        def chain(rng):  # one run's n refreshes
+            return jax.lax.scan(refresh, rng, None, length=n)[1]
+
+        def fn(rng):
+            rngs, keys = jax.vmap(chain)(rng)
+            pieces = -(-n // 2)
+            keys = keys.reshape(keys.shape[0], n * b, 2)
+            keys = jnp.pad(keys, ((0, 0), (0, 2 * pieces * b - n * b), (0, 0)))
+            return rngs, tuple(jnp.split(keys, pieces, axis=1))
+
+        return jax.jit(fn)
+
+    def chunk_pools(self, ts: TrainingState):
+        """The reset-pool refreshes of a chunk starting from ``ts`` (batched), from the shared
+        reset program: (next ``reset_rng`` [R, n, N, 2], states in pieces [R, 2N, ...])."""
+        rngs, keys = self._pool_keys(ts.env_state.info["reset_rng"])
+        return rngs, tuple(self.resets(k) for k in keys)
+
+    def _pools_outside(self, ts: TrainingState) -> bool:
+        """Whether a chunk takes its reset pools from ``chunk_pools`` (no MJX reset in the chunk
+        program, which makes its trace and compile much cheaper): without a mesh, and while a
+        chunk's pools take at most ``POOL_BYTES``."""
+        pool = ts.env_state.info["reset_pool"]
+        size = sum(x.size * x.dtype.itemsize for x in jax.tree.leaves(pool))
+        return self.mesh is None and size * self.config.chunk_epochs <= POOL_BYTES
 
     @functools.cached_property
     def _init_env_keys(self):
@@ -518,7 +569,7 @@ class Trainer:
         keys, ratios = self.run_keys(), self.run_ratios()
         if self.mesh is None:
             env_keys = jax.eval_shape(self._init_env_keys, keys)  # nothing compiled here
-            initial = self.initial_states.out_shapes(env_keys)
+            initial = self.resets.out_shapes(jax.eval_shape(self._initial_keys, env_keys))
             if initial is not None:
                 out = self.init_runs.stored.out_shapes(keys, ratios, self.run_hparams(),
                                                        self.demos, initial)  # fmt: skip
@@ -535,15 +586,49 @@ class Trainer:
 
     @functools.cached_property
     def chunk(self):
-        """jit(vmap(scan(epoch))): (batched state, demos) -> (state, metrics [R, chunk])."""
+        """(batched state, demos) -> (state, metrics [R, chunk]): jit(vmap(scan(epoch))), its
+        reset pools from the shared reset program (``chunk_pools``) when ``_pools_outside``,
+        else refreshed inside. ``chunk.lower(state, demos)`` lowers the program it calls;
+        ``chunk.args(state, demos)`` gives (that program, its arguments)."""
         n = self.config.chunk_epochs
-        fn = jax.vmap(lambda ts, d: self.run_epochs(ts, d, n), in_axes=(0, None))
+
+        def fn(ts, d):
+            return self.run_epochs(ts, d, n)
+
+        def fn_pools(ts, d, rngs, pieces):  # one run: pieces [2N, ...] -> pools [n, N, ...]
+            b = self.config.ppo.num_envs
+            states = jax.tree.map(
+                lambda *x: jnp.concatenate(x)[: n * b].reshape((n, b) + x[0].shape[1:]), *pieces
+            )
+            return self.run_epochs(ts, d, n, (rngs, states))
+
         kw = dict(donate_argnums=0)
-        if self.mesh is not None:
+        if self.mesh is None:
+            outside = self._with_env_options(jax.vmap(fn_pools, in_axes=(0, None, 0, 0)),
+                                             "chunk-pools", **kw)  # fmt: skip
+        else:
             shard = self.state_shardings(self.abstract_state())
             rep = NamedSharding(self.mesh, PartitionSpec())
             kw.update(in_shardings=(shard, rep), out_shardings=(shard, rep))
-        return self._with_env_options(fn, "chunk", **kw)
+            outside = None
+        inside = self._with_env_options(jax.vmap(fn, in_axes=(0, None)), "chunk", **kw)
+
+        def args(ts, demos):
+            if outside is not None and self._pools_outside(ts):
+                return outside, (ts, demos, *self.chunk_pools(ts))
+            return inside, (ts, demos)
+
+        def chunk(ts, demos):
+            program, a = args(ts, demos)
+            return program(*a)
+
+        def lower(ts, demos):
+            program, a = args(ts, demos)
+            return program.lower(*a)
+
+        chunk.lower, chunk.args = lower, args
+        chunk._cache_size = lambda: sum(p._cache_size() for p in (inside, outside) if p)
+        return chunk
 
     @functools.cached_property
     def evaluate(self):

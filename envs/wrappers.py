@@ -8,9 +8,10 @@
   value of the true next state can be bootstrapped at truncation;
 * done envs restart from a **fresh random initial state** taken from a per-env *reset pool*
   (unlike Brax's wrapper, which replays one cached first state forever). ``refresh`` draws a
-  new pool with new keys; the trainer calls it once per epoch, so a step never pays for a
-  reset (a ``lax.cond`` would not help: under ``vmap`` over seeds it becomes a select that
-  computes the reset every step). An env that ends twice within one epoch restarts from the
+  new pool with new keys once per epoch, so a step never pays for a reset (a ``lax.cond``
+  would not help: under ``vmap`` over seeds it becomes a select that computes the reset every
+  step); the trainer's chunks take the pools from its shared reset program instead
+  (``pool_keys`` gives their keys). An env that ends twice within one epoch restarts from the
   same pooled state both times;
 * ``info['episode_return'] / info['episode_length']`` hold the running return/length; on a
   done step they hold the finished episode's totals (zeroed on the next step);
@@ -112,33 +113,46 @@ class TrainingEnv:
         """keys: [B, 2] -> the wrapped env's fresh states (no wrapper fields)."""
         return jax.tree.map(strong, jax.vmap(self._reset1)(keys))
 
-    def _pool(self, keys: jax.Array) -> dict:
-        return self._as_pool(self.inner_reset(keys))
-
     @staticmethod
     def _as_pool(rs: State) -> dict:
         return {"pipeline_state": rs.pipeline_state, "obs": rs.obs, "info": rs.info}
 
-    def refresh(self, state: State) -> State:
-        """Draws a new reset pool (one fresh initial state per env) with new keys."""
-        keys = jax.vmap(jax.random.split)(state.info["reset_rng"])
-        info = dict(state.info, reset_rng=keys[:, 0], reset_pool=self._pool(keys[:, 1]))
+    @staticmethod
+    def pool_keys(rng: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """A refresh's keys: the envs' ``reset_rng`` [B, 2] -> (their next ``reset_rng``, the
+        new pool's reset keys), each [B, 2]."""
+        keys = jax.vmap(jax.random.split)(rng)
+        return keys[:, 0], keys[:, 1]
+
+    def refresh(self, state: State, pool: tuple[jax.Array, State] | None = None) -> State:
+        """Draws a new reset pool (one fresh initial state per env) with new keys. ``pool``:
+        (next ``reset_rng``, ``inner_reset`` of the new keys) from ``pool_keys``, when the
+        caller computed the resets in another program (the trainer's shared reset program)."""
+        if pool is None:
+            rng, keys = self.pool_keys(state.info["reset_rng"])
+            pool = (rng, self.inner_reset(keys))
+        info = dict(state.info, reset_rng=pool[0], reset_pool=self._as_pool(pool[1]))
         return state.replace(info=info)
 
-    def initial_states(self, keys: jax.Array) -> tuple[State, State]:
-        """keys: [B, 2] -> the (first states, reset pool) that ``reset(keys)`` starts from, from
-        one batched ``inner_reset`` of 2B envs (one MJX forward in the program, not two)."""
+    @staticmethod
+    def initial_keys(keys: jax.Array) -> jax.Array:
+        """``reset``'s keys [B, 2] -> the [2B, 2] reset keys of its first states and first pool."""
         _, k_first, k_pool = _reset_keys(keys)
-        both = self.inner_reset(jnp.concatenate([k_first, k_pool]))
-        b = keys.shape[0]
-        return jax.tree.map(lambda x: x[:b], both), jax.tree.map(lambda x: x[b:], both)
+        return jnp.concatenate([k_first, k_pool])
 
-    def reset(self, keys: jax.Array, initial: tuple[State, State] | None = None) -> State:
+    def initial_states(self, keys: jax.Array) -> State:
+        """keys: [B, 2] -> the fresh states [2B] (first states, then the reset pool) that
+        ``reset(keys)`` starts from: one batched ``inner_reset`` (one MJX forward in the
+        program, not two)."""
+        return self.inner_reset(self.initial_keys(keys))
+
+    def reset(self, keys: jax.Array, initial: State | None = None) -> State:
         """keys: [B, 2] -> batched State. ``initial``: ``initial_states(keys)``, when the caller
         computed it in another program (the trainer's shared reset program)."""
-        state, pool = self.initial_states(keys) if initial is None else initial
+        both = self.initial_states(keys) if initial is None else initial
         rng = _reset_keys(keys)[0]
         b = keys.shape[0]
+        state, pool = jax.tree.map(lambda x: x[:b], both), jax.tree.map(lambda x: x[b:], both)
         zeros = jnp.zeros((b,), jnp.float32)
         info = dict(state.info)
         info.update(

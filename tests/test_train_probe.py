@@ -273,7 +273,7 @@ def test_init_and_eval_share_one_reset_program():
     state = t.init_runs(keys, ratios)
     ev = t.evaluate(state, jax.random.PRNGKey(3))
     t.evaluate(state, jax.random.PRNGKey(4))
-    assert t.initial_states._cache_size() == 1 and t.evaluate.stored._cache_size() == 1
+    assert t.resets._cache_size() == 1 and t.evaluate.stored._cache_size() == 1
     fused_init = jax.jit(jax.vmap(lambda k, r: t.init(k, r)))(keys, ratios)
     for a, b in zip(jax.tree.leaves(state), jax.tree.leaves(fused_init)):
         np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-7)
@@ -281,7 +281,22 @@ def test_init_and_eval_share_one_reset_program():
     fused_ev = jax.jit(jax.vmap(t.evaluate_one))(state.policy_params, state.normalizer, keys)
     for k in ev:
         np.testing.assert_allclose(ev[k], fused_ev[k], rtol=1e-6)
-    t.chunk(state, None)
+
+    # a chunk takes its epochs' reset pools from the same reset program, not from one of its own,
+    # and trains as a chunk that refreshes them inside would
+    assert t._pools_outside(state)
+    n = cfg.chunk_epochs
+    fused = jax.jit(jax.vmap(lambda ts: t.run_epochs(ts, None, n)))(state)
+    new, m = t.chunk(jax.tree.map(jnp.copy, state), None)
+    assert t.resets._cache_size() == 1 and t.chunk._cache_size() == 1
+    scope = "collect/reset_pool/"  # the ops of a refresh's reset carry it (acting.unroll)
+    assert scope not in t.chunk.lower(new, None).as_text(debug_info=True)
+    assert scope in jax.jit(jax.vmap(lambda ts: t.run_epochs(ts, None, n))).lower(
+        new).as_text(debug_info=True)  # fmt: skip
+    np.testing.assert_array_equal(new.env_state.info["reset_rng"],
+                                  fused[0].env_state.info["reset_rng"])  # fmt: skip
+    for a, b in zip(jax.tree.leaves((new, m)), jax.tree.leaves(fused)):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
     assert (counting.resets, counting.steps) == (1, 1)
 
 
@@ -293,8 +308,8 @@ def test_a_program_without_compile_options_is_counted_once(monkeypatch):
     monkeypatch.setattr(train, "_cheap_compile", lambda: None)
     t = make_train(SMALL)
     t.initial_states(t._init_env_keys(t.run_keys()))
-    assert t.initial_states.nested is t.initial_states.jitted
-    assert t.initial_states._cache_size() == 1
+    assert t.resets.nested is t.resets.jitted
+    assert t.resets._cache_size() == 1
 
 
 def test_initial_states_are_the_two_resets_of_reset_keys():
@@ -304,7 +319,8 @@ def test_initial_states_are_the_two_resets_of_reset_keys():
 
     w = envs.TrainingEnv(envs.make("probe_reach"), EP_LEN)
     keys = jax.random.split(jax.random.PRNGKey(5), 3)
-    first, pool = w.initial_states(keys)
+    both = w.initial_states(keys)
+    first, pool = jax.tree.map(lambda x: x[:3], both), jax.tree.map(lambda x: x[3:], both)
     k = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
     np.testing.assert_array_equal(first.obs, w.inner_reset(k[:, 1]).obs)
     np.testing.assert_array_equal(pool.obs, w.inner_reset(k[:, 2]).obs)
