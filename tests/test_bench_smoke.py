@@ -181,3 +181,29 @@ def test_a_programs_second_compile_from_jaxs_cache_stores_a_runnable_executable(
     run()  # its AOT compile is a hit in JAX's cache; the chunk is stored again
     assert list((cache / "executables").glob("chunk-*.pkl"))
     run()  # loads that stored chunk and runs it
+
+
+@pytest.mark.timeout(240)
+def test_pool_paths_and_compile_passes_benches_run(tmp_path):
+    """``bench/pool_paths.py`` times both reset-pool paths of one trainer;
+    ``bench/compile_passes.py`` finds XLA's compile events in the compile's trace (which ones
+    depends on the flags: the suite's turn the fusion emitters off). Each in its own process
+    (they set JAX's global config)."""
+
+    def run(script, *args):
+        out = tmp_path / f"{script}.json"
+        cmd = [sys.executable, str(ROOT / "bench" / f"{script}.py"), "--env", "probe_reach",
+               "--runs", "2", *args, "--json", str(out)]  # fmt: skip
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=200, check=False)
+        assert r.returncode == 0, r.stderr[-2000:]
+        (row,) = json.loads(out.read_text())
+        return row
+
+    pools = run("pool_paths", "--repeats", "2")
+    assert set(pools["epoch_s"]) == {"outside", "inside"}
+    assert all(len(v) == 2 and min(v) > 0 for v in pools["epoch_s"].values())
+    assert pools["chunk_pools_ms"] > 0
+    passes = run("compile_passes", "--top", "3")
+    found = [s for n, s in passes["key_events"].values() if n > 0]
+    assert found and 0 < max(found) <= passes["compile_s"]
+    assert passes["lower_s"] > 0 and len(passes["top_events"]) == 3
