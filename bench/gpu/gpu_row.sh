@@ -21,7 +21,11 @@ if [ ! -f $DEMOS ]; then
   echo "demos: exit $? after $((SECONDS - t0)) s" | tee -a $OUT/demos.log
 fi
 echo "demos: $(sha256sum $DEMOS | cut -c1-16)"
-T=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - $(date +%s) - 30 ))
+# time_limit_s counts from the training loop's start and is checked after each chunk, so the
+# run ends up to ~20 s (imports, env build) + one chunk (~20 s on an H100) after T: T leaves
+# 60 s, and the SIGTERM at DEADLINE - 15 (checkpointed at the chunk's end) is the fallback
+LEFT=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - $(date +%s) ))
+T=$(( LEFT - 60 ))
 if [ -n "${RESUME:-}" ]; then
   rm -rf $R; cp -r $RESUME $R
   args="resume=$R total_steps=$STEPS"
@@ -33,7 +37,7 @@ else
 fi
 echo "=== python3 -m experiments.run $args time_limit_s=$T" | tr -s ' \n' ' '; echo
 t0=$SECONDS
-timeout $((T + 25)) python3 -m experiments.run $args time_limit_s=$T 2>&1 \
+timeout $((LEFT - 15)) python3 -m experiments.run $args time_limit_s=$T 2>&1 \
   | grep -v -i -e warp -e warn > $OUT/$JOB.log
 echo "=== exit ${PIPESTATUS[0]} after $((SECONDS - t0)) s" | tee -a $OUT/$JOB.log
 grep -e "first chunk" -e "final" -e "time limit" -e "rror" $OUT/$JOB.log | tail -6
