@@ -94,9 +94,7 @@ def main(argv=None) -> dict:
                               [[k[:90], str(n), f"{s:.2f}"] for k, (n, s) in rows],
                               left=lambda i: i == 0))  # fmt: skip
     if a.json:
-        path = Path(a.json)
-        before = json.loads(path.read_text()) if path.exists() else []
-        path.write_text(json.dumps(before + [out], indent=1))
+        tp.append_json(a.json, [out])
     return out
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 from pathlib import Path
@@ -64,14 +63,13 @@ def main(argv=None) -> list[dict]:
     where = f"{dev.platform} ({dev.device_kind}, {os.cpu_count()} host cores)"
     label = a.label or ",".join(f"{k}={v}" for k, v in overrides.items()) or "default"
     rows = []
-    before = json.loads(Path(a.json).read_text()) if a.json and Path(a.json).exists() else []
     for r in tp._split_list([a.runs], int):
         row = time_runs(a.env, r, overrides, a.repeats)
         row.update(label=label, device=where, xla_flags=os.environ.get("XLA_FLAGS", ""),
                    jax=jax.__version__)  # fmt: skip
         rows.append(row)
         if a.json:  # after every row, so a process cut by a time limit keeps what it measured
-            Path(a.json).write_text(json.dumps(before + rows, indent=1))
+            tp.append_json(a.json, [row])
     head = ["env", "variant", "runs", "compile s", "epoch s", "ms/step", "steps/s/run", "total"]
     body = [[x["env"], x["label"], str(x["runs"]), f"{x['compile_s']:.1f}", f"{x['epoch_s']:.2f}",
              f"{x['ms_per_env_step']:.2f}", f"{x['steps_per_s_per_run']:,.0f}",

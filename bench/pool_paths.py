@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import statistics
 import sys
@@ -77,9 +76,7 @@ def main(argv=None) -> dict:
          for k, v in times.items()], left=lambda i: i < 1))  # fmt: skip
     print(f"chunk_pools (the reset program's calls for one chunk): {pools_ms:.1f} ms")
     if a.json:
-        path = Path(a.json)
-        before = json.loads(path.read_text()) if path.exists() else []
-        path.write_text(json.dumps(before + [out], indent=1))
+        tp.append_json(a.json, [out])
     return out
 
 

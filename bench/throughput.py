@@ -763,6 +763,13 @@ def write_json(path: str | Path, result: dict) -> None:
     path.write_text(json.dumps(result, indent=2, default=float) + "\n")
 
 
+def append_json(path: str | Path, rows: list) -> None:
+    """Appends ``rows`` to the JSON list in ``path`` (created when absent)."""
+    path = Path(path)
+    before = json.loads(path.read_text()) if path.exists() else []
+    path.write_text(json.dumps(before + rows, indent=1))
+
+
 def render_table(head, body, left) -> str:
     """Aligned text table; ``left(i)`` says whether column ``i`` is left-aligned."""
     widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h)
