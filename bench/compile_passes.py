@@ -53,6 +53,13 @@ def main(argv=None) -> dict:
     p.add_argument("--env", default="hopper")
     p.add_argument("--runs", type=int, default=10)
     p.add_argument("--top", type=int, default=25, help="events listed")
+    p.add_argument(
+        "--lfd-ratio",
+        type=float,
+        default=0.0,
+        help="every run's demonstration ratio (> 0: the LfD chunk, synthetic demos)",
+    )
+    p.add_argument("--demo-frames", type=int, default=100_000, help="synthetic demo frames")
     p.add_argument("--json", default=None, help="append the result to this JSON list")
     a = p.parse_args(argv)
     from demoppo_jax.train import make_train
@@ -63,8 +70,14 @@ def main(argv=None) -> dict:
     if env is None:
         raise SystemExit(note)
     shape = dataclasses.replace(tp.preset_shape("paper", a.env), chunk_epochs=1)
-    cfg = tp.make_config(a.env, shape, int(env.episode_length), seeds=a.runs)
-    trainer = make_train(cfg)
+    cfg = tp.make_config(a.env, shape, int(env.episode_length), seeds=a.runs, ratio=a.lfd_ratio)
+    demos = None
+    if a.lfd_ratio > 0:
+        from demoppo_jax.envs.wrappers import traced_observation_size  # no un-jitted reset
+
+        obs = traced_observation_size(env)
+        demos = tp.synthetic_demos(obs, env.action_size, a.demo_frames)
+    trainer = make_train(cfg, demos=demos)
     state = jax.block_until_ready(trainer.init_runs(trainer.run_keys(), trainer.run_ratios()))
     if hasattr(trainer.chunk, "args"):
         program, args = trainer.chunk.args(state, trainer.demos)
@@ -83,12 +96,13 @@ def main(argv=None) -> dict:
             events = host_events(json.load(f))
     xla = {k: v for k, v in events.items() if not k.startswith("$")}  # less Python's frames
     top = sorted(xla.items(), key=lambda kv: -kv[1][1])[: a.top]
-    out = {"env": a.env, "runs": a.runs, "jax": jax.__version__, "lower_s": lower_s,
+    out = {"env": a.env, "runs": a.runs, "lfd_ratio": a.lfd_ratio, "jax": jax.__version__,
+           "lower_s": lower_s,
            "compile_s": compile_s, "device": f"{jax.devices()[0].platform}, {os.cpu_count()} cores",
            "key_events": {k: events.get(k, (0, 0.0)) for k in KEY_EVENTS},
            "top_events": dict(top)}  # fmt: skip
-    print(f"{a.env}, {a.runs} runs: trace + lower {lower_s:.1f} s, XLA compile {compile_s:.1f} s "
-          f"({out['device']}, jax {jax.__version__})")  # fmt: skip
+    print(f"{a.env}, {a.runs} runs, ratio {a.lfd_ratio}: trace + lower {lower_s:.1f} s, "
+          f"XLA compile {compile_s:.1f} s ({out['device']}, jax {jax.__version__})")  # fmt: skip
     for title, rows in (("key events", out["key_events"].items()), ("top events", top)):
         print(tp.render_table([title, "count", "s (summed)"],
                               [[k[:90], str(n), f"{s:.2f}"] for k, (n, s) in rows],
