@@ -203,7 +203,8 @@ def test_pool_paths_and_compile_passes_benches_run(tmp_path):
     assert set(pools["epoch_s"]) == {"outside", "inside"}
     assert all(len(v) == 2 and min(v) > 0 for v in pools["epoch_s"].values())
     assert pools["chunk_pools_ms"] > 0
-    passes = run("compile_passes", "--top", "3")
+    passes = run("compile_passes", "--top", "3", "--lfd-ratio", "0.2", "--demo-frames", "500")
+    assert passes["lfd_ratio"] == 0.2
     found = [s for n, s in passes["key_events"].values() if n > 0]
     assert found and 0 < max(found) <= passes["compile_s"]
     assert passes["lower_s"] > 0 and len(passes["top_events"]) == 3
