@@ -614,7 +614,7 @@ class Trainer:
         inside = self._with_env_options(jax.vmap(fn, in_axes=(0, None)), "chunk", **kw)
 
         def args(ts, demos):
-            if outside is not None and self._pools_outside(ts):
+            if self._pools_outside(ts):  # False with a mesh (no outside program)
                 return outside, (ts, demos, *self.chunk_pools(ts))
             return inside, (ts, demos)
 
