@@ -27,7 +27,14 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parents[1]
 
 
-def sample(env: str, seeds: int, sweep: list[float], demos: str | None, num_eval_envs: int):
+def sample(
+    env: str,
+    seeds: int,
+    sweep: list[float],
+    demos: str | None,
+    num_eval_envs: int,
+    overrides: tuple = (),
+):
     """One start in this process: seconds per stage."""
     t_start = time.perf_counter()
     import jax
@@ -40,7 +47,8 @@ def sample(env: str, seeds: int, sweep: list[float], demos: str | None, num_eval
     jax.config.update("jax_enable_compilation_cache", False)
     lfd = LfDConfig(demos=demos) if demos else LfDConfig()
     cfg = TrainConfig(env=env, seeds=seeds, lfd_sweep=tuple(sweep), epochs_per_chunk=1,
-                      total_steps=1, num_eval_envs=num_eval_envs, lfd=lfd)  # fmt: skip
+                      total_steps=1, num_eval_envs=num_eval_envs, lfd=lfd,
+                      env_overrides=overrides)  # fmt: skip
     out, t = {}, time.perf_counter()
 
     def lap(name):
@@ -74,25 +82,40 @@ def main(argv=None) -> None:
     p.add_argument("--num-eval-envs", type=int, default=4, help="as the CLI's default (0: off)")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--checkout", action="append", default=[], help="another checkout to time")
+    p.add_argument(
+        "--env-override",
+        action="append",
+        default=[],
+        metavar="KEY=INT",
+        help="envs.make override, e.g. solver_iterations=1 (repeatable)",
+    )
     p.add_argument("--json", default=None)
     p.add_argument("--sample", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     sweep = [float(x) for x in a.lfd_sweep.split(",")] if a.lfd_sweep else []
     demos = a.demos or (f"demos/{a.env}/expert.npz" if any(sweep) else None)
+    overrides = []
+    for kv in a.env_override:
+        k, _, v = kv.partition("=")
+        if not k or not v.lstrip("-").isdigit():
+            raise SystemExit(f"--env-override {kv!r}: expected KEY=INT, e.g. solver_iterations=1")
+        overrides.append((k, int(v)))
     if a.sample:
-        print(json.dumps(sample(a.env, a.seeds, sweep, demos, a.num_eval_envs)))
+        print(json.dumps(sample(a.env, a.seeds, sweep, demos, a.num_eval_envs, tuple(overrides))))
         return
     if demos and not Path(demos).exists():
         raise SystemExit(f"{demos} does not exist (make it with python -m experiments.make_demos)")
     checkouts = [HERE, *(Path(c).resolve() for c in a.checkout)]
     args = [sys.executable, str(Path(__file__).resolve()), "--sample", "--env", a.env,
             "--seeds", str(a.seeds), "--lfd-sweep", a.lfd_sweep, "--num-eval-envs",
-            str(a.num_eval_envs)]  # fmt: skip
+            str(a.num_eval_envs), *(f"--env-override={kv}" for kv in a.env_override)]  # fmt: skip
     args += ["--demos", str(Path(demos).resolve())] if demos else []
     rows = {str(c): [] for c in checkouts}
     for _ in range(a.repeats):
         for c in checkouts:
-            env = {**os.environ, "PYTHONPATH": str(c)}
+            # the checkout first; the rest kept (on the device: the prelude's wheels)
+            path = [str(c), *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]
+            env = {**os.environ, "PYTHONPATH": os.pathsep.join(path)}
             r = subprocess.run(args, cwd=c, env=env, capture_output=True, text=True, check=False)
             if r.returncode:
                 raise SystemExit(f"a sample in {c} failed:\n{r.stderr[-3000:]}")
