@@ -56,7 +56,8 @@ def sample(
         now = time.perf_counter()
         out[name], t = now - t, now
 
-    trainer = make_train(cfg, demos=load_demo_frames(cfg, make_env(cfg)))
+    env = make_env(cfg)  # one env, as the CLI builds it
+    trainer = make_train(cfg, demos=load_demo_frames(cfg, env), env=env)
     lap("make_train")
     state = jax.block_until_ready(trainer.init_runs(trainer.run_keys(), trainer.run_ratios()))
     lap("init")

@@ -31,10 +31,13 @@ import jax.numpy as jnp
 from brax.envs.base import Env, State
 
 
-def traced_observation_size(env: Env) -> int:
-    """``env``'s observation size from an abstract trace of ``reset`` (under a second), not
-    Brax's ``observation_size``, which runs an un-jitted reset (~30 s for MJX hopper on CPU)."""
-    return int(jax.eval_shape(env.reset, jax.random.PRNGKey(0)).obs.shape[-1])
+def traced_observation_size(env_or_reset) -> int:
+    """The observation size of an env (or of its ``reset``, e.g. jitted: its trace is then
+    cached for the programs that call it) from an abstract trace of ``reset`` (under a second),
+    not Brax's ``observation_size``, which runs an un-jitted reset (~30 s for MJX hopper on
+    CPU)."""
+    reset = getattr(env_or_reset, "reset", env_or_reset)
+    return int(jax.eval_shape(reset, jax.random.PRNGKey(0)).obs.shape[-1])
 
 
 def strong(x):
@@ -100,9 +103,10 @@ class TrainingEnv:
         self.episode_length = int(episode_length)
         # |obs| above it counts as a diverged simulation; None: no check (diverged always 0)
         self.obs_limit = None if obs_limit is None else float(obs_limit)
-        self.observation_size = traced_observation_size(env)
         # one trace of the single env's reset and step per process, whichever program uses them
+        # (the observation size's trace too: a cached trace of the same jitted reset)
         self._reset1, self._step1 = jax.jit(env.reset), jax.jit(env.step)
+        self.observation_size = traced_observation_size(self._reset1)
         self.action_size = env.action_size
 
     @property

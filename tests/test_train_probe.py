@@ -262,13 +262,13 @@ def test_init_and_eval_share_one_reset_program():
     batched reset of 2B envs gives the first states and the pool, in one program that init and
     eval share (num_eval_envs = num_envs), so neither their programs nor a second call compile
     it again; and those programs give what one fused program gives. The single env's reset and
-    step are traced once per process, whichever program uses them."""
+    step are traced once per process, whichever program uses them (the wrapper's observation
+    size included)."""
     from demoppo_jax import envs
 
     counting = _CountingReach()
     cfg = dataclasses.replace(SMALL, seeds=2, num_eval_envs=SMALL_PPO.num_envs)
     t = make_train(cfg, env=envs.TrainingEnv(counting, EP_LEN))
-    counting.resets = 0  # (the wrapper traced it once for the observation size)
     keys, ratios = t.run_keys(), t.run_ratios()
     state = t.init_runs(keys, ratios)
     ev = t.evaluate(state, jax.random.PRNGKey(3))
