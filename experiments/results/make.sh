@@ -57,6 +57,9 @@ report $R/fig5/runs --metric eval --out $R/fig5/inmoov/eval
 report $R/solver-budget/runs --out $R/solver-budget
 # the same 10 runs on the 16 CPU cores of a GPU machine's host, one process per core (jax 0.11.2)
 report $R/solver-budget/host16-runs --out $R/solver-budget/host16
+# the same 10 runs as one vmapped program on a GPU (epochs 1-160 on an H100, 161-250 resumed on
+# an H200; bench/gpu/gpu_row.sh)
+report $R/solver-budget/gpu-runs --out $R/solver-budget/gpu
 # guidance methods (seeds 100-104; 2-core CPU): hopper (same solver budget, 1 M steps), the
 # solver-budget PPO and calibrated DemoPPO beside DAPG (alone and after BC), BC init and PPO + BC;
 # ant (3 M steps), the fresh-seed PPO and calibrated DemoPPO beside DAPG (alone, after BC), BC init
