@@ -107,7 +107,7 @@ def main(argv=None) -> dict:
     if a.lfd_ratio > 0:
         from demoppo_jax.envs.wrappers import traced_observation_size  # no un-jitted reset
 
-        obs = traced_observation_size(env)
+        obs = traced_observation_size(env.reset)
         demos = tp.synthetic_demos(obs, env.action_size, a.demo_frames)
     trainer = make_train(cfg, demos=demos)
     state = jax.block_until_ready(trainer.init_runs(trainer.run_keys(), trainer.run_ratios()))

@@ -30,7 +30,7 @@ def _fast_class(cls: type) -> type:
 
     def observation_size(self) -> int:
         if "_obs_size" not in self.__dict__:
-            self.__dict__["_obs_size"] = traced_observation_size(self)
+            self.__dict__["_obs_size"] = traced_observation_size(self.reset)
         return self.__dict__["_obs_size"]
 
     return type(cls.__name__, (cls,), {"observation_size": property(observation_size),

@@ -31,12 +31,10 @@ import jax.numpy as jnp
 from brax.envs.base import Env, State
 
 
-def traced_observation_size(env_or_reset) -> int:
-    """The observation size of an env (or of its ``reset``, e.g. jitted: its trace is then
-    cached for the programs that call it) from an abstract trace of ``reset`` (under a second),
-    not Brax's ``observation_size``, which runs an un-jitted reset (~30 s for MJX hopper on
-    CPU)."""
-    reset = getattr(env_or_reset, "reset", env_or_reset)
+def traced_observation_size(reset) -> int:
+    """The observation size from an abstract trace of an env's ``reset`` (under a second; a
+    jitted reset keeps that trace for the programs that call it), not Brax's
+    ``observation_size``, which runs an un-jitted reset (~30 s for MJX hopper on CPU)."""
     return int(jax.eval_shape(reset, jax.random.PRNGKey(0)).obs.shape[-1])
 
 
