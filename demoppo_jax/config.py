@@ -54,7 +54,16 @@ def _check_types(obj, prefix: str = "") -> None:
 
 
 NETWORK_PRECISIONS = ("default", "high", "highest")
-ADVANTAGES = ("td", "td_positive", "constant")
+# weight of each D_p frame (``lfd.advantage``; new ones are appended: a checkpoint stores the
+# index): td (critic 1-step TD, standardised with E's) | td_positive (max(td, 0): a Q-filter) |
+# constant (advantage_constant) | decayed (advantage_constant * decay^epoch, bc_aux's) | dapg
+# (dapg_lambda0 * dapg_lambda1^epoch, DAPG's) | adaptive (advantage_constant * min(1, mean z^2),
+# z: the held-out demo actions' distance to the policy's mean in its std units: the term fades
+# as the policy reproduces the demonstrations it never trained on)
+ADVANTAGES = ("td", "td_positive", "constant", "decayed", "dapg", "adaptive")
+# which sampled demo frames enter D_p: kmeans (within H of E's nearest observation and action
+# centroids, the paper's) | none (every sampled frame)
+SELECTIONS = ("kmeans", "none")
 # form of the D_p term: unclipped (eq. 5); clipped (PPO's clipped surrogate against pi_old's
 # likelihood of the demo action); separate (own gradient steps after PPO's, own KL budget)
 TERMS = ("unclipped", "clipped", "separate")
@@ -63,11 +72,11 @@ TERMS = ("unclipped", "clipped", "separate")
 SWEEPABLE = (
     "lfd.ratio", "lfd.threshold", "lfd.coef", "lfd.stop_epoch", "lfd.decay",
     "lfd.advantage", "lfd.advantage_constant", "lfd.term", "lfd.action_limit",
-    "lfd.dapg_lambda0", "lfd.dapg_lambda1",
+    "lfd.dapg_lambda0", "lfd.dapg_lambda1", "lfd.selection",
     "ppo.policy_lr", "ppo.value_lr", "ppo.gamma", "ppo.gae_lambda", "ppo.clip_eps",
     "ppo.target_kl", "ppo.entropy_coef", "ppo.reward_scaling",
 )  # fmt: skip
-CATEGORICAL = {"lfd.advantage": ADVANTAGES, "lfd.term": TERMS}
+CATEGORICAL = {"lfd.advantage": ADVANTAGES, "lfd.term": TERMS, "lfd.selection": SELECTIONS}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,6 +186,7 @@ class LfDConfig:
     # turns it on) | dapg (every sampled frame, weight lambda0 lambda1^epoch) | bc_aux (PPO + a
     # decaying BC term: coef * decay^epoch)
     method: str = "kmeans"
+    selection: str = "kmeans"  # kmeans (the paper's D_p filter) | none (SELECTIONS)
     num_clusters: int = 8  # K for the K-means over E's observations
     num_action_clusters: int | None = None  # K for E's actions; None -> num_clusters
     threshold_mode: str = "quantile"  # quantile: H = q-quantile of E's own distances; absolute
@@ -190,7 +200,7 @@ class LfDConfig:
     stop_epoch: int = 1_000_000
     schedule: str = "constant"  # ratio schedule while on: constant | linear | exponential
     decay: float = 0.97  # per-epoch factor: of the exponential schedule; of bc_aux's term weight
-    advantage: str = "constant"  # D_p advantage: td (critic 1-step TD) | td_positive | constant
+    advantage: str = "constant"  # D_p frame weight (ADVANTAGES): td | td_positive | constant | ...
     advantage_constant: float = 1.0  # advantage given to every D_p frame in 'constant' mode
     coef: float = 1.0  # weight of the D_p term in the policy loss
     # form of the D_p term (TERMS): unclipped (eq. 5, inside PPO's loss) | clipped (PPO's
@@ -269,7 +279,16 @@ class LfDConfig:
         _check(0.0 < self.decay <= 1.0, f"lfd.decay must be in (0, 1], got {self.decay!r}")
         _check(
             self.advantage in ADVANTAGES,
-            f"lfd.advantage must be td, td_positive or constant; got {self.advantage!r}",
+            f"lfd.advantage must be one of {', '.join(ADVANTAGES)}; got {self.advantage!r}",
+        )
+        _check(
+            self.selection in SELECTIONS,
+            f"lfd.selection must be one of {', '.join(SELECTIONS)}; got {self.selection!r}",
+        )
+        _check(
+            self.advantage != "adaptive" or self.holdout > 0,
+            "lfd.advantage=adaptive measures the held-out demo frames: lfd.holdout must be > 0, "
+            f"got {self.holdout!r}",
         )
         _check(
             self.term in TERMS,
@@ -316,9 +335,14 @@ class TrainConfig:
     epochs_per_chunk: int = 5  # epochs per compiled lax.scan chunk (host loop granularity)
     seed: int = 0  # base seed; run i uses seed + i
     seeds: int = 1  # independent seeds trained in one vmapped program
+    # the seeds themselves when they are not seed, seed + 1, ... (then seeds = its length)
+    seed_list: tuple[int, ...] = ()
     lfd_sweep: tuple[float, ...] = ()  # shorthand for sweep (("lfd.ratio", values),)
     # ((key, values), ...) over SWEEPABLE keys: their grid (x seeds) trains as one program
     sweep: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+    # named grid points ((name, ((key, value), ...)), ...) over SWEEPABLE keys, each crossed
+    # with the sweep's grid; a key a point leaves out keeps this config's value
+    variants: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
     num_eval_envs: int = 4  # deterministic-policy eval episodes between chunks (0 = off)
     num_devices: int = 1  # data-parallel devices (envs sharded over a 1-D mesh)
     ppo: PPOConfig = dataclasses.field(default_factory=PPOConfig)
@@ -331,10 +355,41 @@ class TrainConfig:
         return extra + tuple((k, tuple(v)) for k, v in self.sweep)
 
     @property
+    def variant_keys(self) -> tuple[str, ...]:
+        """The keys any variant sets, in first-seen order."""
+        return tuple(dict.fromkeys(k for _, point in self.variants for k, _ in point))
+
+    @property
+    def per_run_keys(self) -> tuple[str, ...]:
+        """Every key whose value may differ between runs: the variants' and the sweep's."""
+        return tuple(dict.fromkeys(self.variant_keys + tuple(k for k, _ in self.swept)))
+
+    @property
     def grid(self) -> tuple[dict[str, Any], ...]:
-        """Each grid point's swept values (the first key varies slowest); ({},) without sweep."""
+        """Each grid point's per-run values (variants slowest, then the sweep's keys in order,
+        the first slowest); ({},) without sweep or variants."""
         keys = [k for k, _ in self.swept]
-        return tuple(dict(zip(keys, p)) for p in itertools.product(*(v for _, v in self.swept)))
+        cross = [dict(zip(keys, p)) for p in itertools.product(*(v for _, v in self.swept))]
+        if not self.variants:
+            return tuple(cross)
+        base = {k: self.value_of(k) for k in self.variant_keys}
+        return tuple({**base, **dict(point), **c} for _, point in self.variants for c in cross)
+
+    @property
+    def variant_names(self) -> tuple[str, ...]:
+        """Each grid point's variant name ("" without variants)."""
+        n = len(self.grid) // max(1, len(self.variants))
+        return tuple(name for name, _ in self.variants for _ in range(n)) or ("",) * n
+
+    def value_of(self, key: str) -> Any:
+        """This config's own value of ``key`` ("lfd.coef")."""
+        group, name = key.split(".", 1)
+        return getattr(getattr(self, group), name)
+
+    @property
+    def seed_values(self) -> tuple[int, ...]:
+        """The runs' seeds, one per seed index."""
+        return tuple(self.seed_list) or tuple(self.seed + i for i in range(self.seeds))
 
     @property
     def ratios(self) -> tuple[float, ...]:
@@ -347,7 +402,11 @@ class TrainConfig:
 
     def run_seed(self, run: int) -> int:
         """Seed of vmapped run ``run`` (seed-major: seeds x grid points)."""
-        return self.seed + run // len(self.grid)
+        return self.seed_values[run // len(self.grid)]
+
+    def run_variant(self, run: int) -> str:
+        """Variant name of vmapped run ``run`` ("" without variants)."""
+        return self.variant_names[run % len(self.grid)]
 
     def run_values(self, run: int) -> dict[str, Any]:
         """Swept values of vmapped run ``run``."""
@@ -360,7 +419,7 @@ class TrainConfig:
             group, name = k.split(".", 1)
             parts[group][name] = v
         return dataclasses.replace(
-            self, lfd_sweep=(), sweep=(),
+            self, lfd_sweep=(), sweep=(), variants=(),
             ppo=dataclasses.replace(self.ppo, **parts["ppo"]),
             lfd=dataclasses.replace(self.lfd, **parts["lfd"]),
         )  # fmt: skip
@@ -415,10 +474,48 @@ class TrainConfig:
                 _TYPES["float"][0](r) and 0.0 <= r <= 1.0,
                 f"lfd_sweep values must be numbers in [0, 1], got {r!r}",
             )
+        self._validate_seeds()
         self._validate_sweep()
         self.lfd.validate(self.ppo.batch_size if max(self.ratios) > 0 else None)
 
+    def _validate_seeds(self) -> None:
+        if not self.seed_list:
+            return
+        bad = [s for s in self.seed_list if not _TYPES["int"][0](s) or s < 0]
+        if bad:
+            raise ConfigError(f"seeds must be integers >= 0, got {bad[0]!r} in {list(self.seed_list)}")
+        _check(
+            len(set(self.seed_list)) == len(self.seed_list),
+            f"seeds must differ, got {list(self.seed_list)}",
+        )
+        _check(
+            self.seeds == len(self.seed_list),
+            f"seeds = {self.seeds} but seed_list has {len(self.seed_list)} seeds",
+        )
+
+    def _validate_variants(self) -> None:
+        names = [n for n, _ in self.variants]
+        _check(len(set(names)) == len(names), f"variant names must differ, got {names}")
+        for name, point in self.variants:
+            _check(
+                isinstance(name, str) and name.replace("_", "").replace("-", "").isalnum(),
+                f"variant name {name!r} must be letters, digits, '_' or '-'",
+            )
+            keys = [k for k, _ in point]
+            _check(len(set(keys)) == len(keys), f"variants.{name} sets a key twice: {keys}")
+            for k in keys:
+                _check(
+                    k in SWEEPABLE,
+                    f"variants.{name}.{k} cannot vary per run: only settings no array shape "
+                    f"depends on are traced per run ({', '.join(SWEEPABLE)})",
+                )
+                _check(
+                    k not in dict(self.swept),
+                    f"{k} is both swept and set by variants.{name}: pick one",
+                )
+
     def _validate_sweep(self) -> None:
+        self._validate_variants()
         keys = [k for k, _ in self.swept]
         for k in keys:
             _check(
@@ -436,9 +533,12 @@ class TrainConfig:
                     self.at({k: v}).ppo.validate()
                 except ConfigError as e:
                     raise ConfigError(f"sweep.{k} value {v!r}: {e}") from None
-        if self.swept:  # every grid point is a valid single run
-            for g in self.grid:
-                self.at(g).validate()
+        if self.swept or self.variants:  # every grid point is a valid single run
+            for name, g in zip(self.variant_names, self.grid):
+                try:
+                    self.at(g).validate()
+                except ConfigError as e:
+                    raise ConfigError(f"variants.{name}: {e}" if name else str(e)) from None
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -454,4 +554,8 @@ class TrainConfig:
         d["env_overrides"] = tuple(tuple(kv) for kv in d.get("env_overrides", ()))
         d["lfd_sweep"] = tuple(d.get("lfd_sweep", ()))
         d["sweep"] = tuple((k, tuple(v)) for k, v in d.get("sweep", ()))
+        d["seed_list"] = tuple(d.get("seed_list", ()))
+        d["variants"] = tuple(
+            (name, tuple(tuple(kv) for kv in point)) for name, point in d.get("variants", ())
+        )
         return cls(ppo=PPOConfig(**ppo), lfd=LfDConfig(**lfd), **d)

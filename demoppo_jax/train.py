@@ -452,7 +452,7 @@ class Trainer:
     def run_hparams(self) -> dict[str, jax.Array]:
         """Per-run swept settings other than the ratio: {key: [R]} (categorical: an index)."""
         out = {}
-        for key, _ in self.config.swept:
+        for key in self.config.per_run_keys:
             if key == "lfd.ratio":
                 continue
             vals = [g[key] for g in self.config.grid]

@@ -117,7 +117,9 @@ class RunLogger:
     def method_of(self, r: int) -> str:
         """Run ``r``'s method: PPO (ratio 0; swept LfD values are inert there) or DemoPPO with
         its ratio, plus its other swept settings."""
-        ratio, vals = self.ratios[r], self.values[r]
+        ratio, vals = self.ratios[r], dict(self.values[r])
+        if "variant" in vals:  # a named variant (config.variants) is its own method
+            return str(vals["variant"])
         if ratio == 0:
             vals = {k: v for k, v in vals.items() if not k.startswith("lfd.")}
         name = "PPO" if ratio == 0 else f"DemoPPO ratio {ratio:g}"

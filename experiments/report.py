@@ -176,6 +176,11 @@ def load_runs(run_dir: Path) -> list[Run]:
         config.setdefault(f"lfd.{f.name}", f.default)
     # swept settings (sweep.<key>: [values]): each run's value is its `<key>` column
     swept = [k[len("sweep.") :] for k, v in config.items() if k.startswith("sweep.") and v]
+    # variants (variants.<name>.<group>.<key>: value): each run's values are its columns too
+    swept += [k for k in dict.fromkeys(".".join(k.split(".")[2:]) for k in config
+                                       if k.startswith("variants.")) if k not in swept]  # fmt: skip
+    if any(k.startswith("variants.") for k in config):
+        swept.append("variant")
     opener = gzip.open if csv_path.suffix == ".gz" else open
     try:
         with opener(csv_path, "rt", newline="") as f:
@@ -227,7 +232,9 @@ def load_runs(run_dir: Path) -> list[Run]:
             for c in header
             if c not in need and c not in swept
         }
-        values = {k: yaml.safe_load(rr[0][2][k]) for k in swept if k != "lfd.ratio"}
+        values = {k: yaml.safe_load(rr[0][2][k]) for k in swept if k not in ("lfd.ratio", "variant")}
+        if "variant" in swept:
+            values["variant"] = rr[0][2]["variant"]
         runs.append(
             Run(
                 source=str(run_dir),

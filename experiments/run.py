@@ -351,7 +351,11 @@ class RunSession:
         runs = range(config.num_runs)
         seeds = [config.run_seed(r) for r in runs]
         ratios = [config.ratios[r % len(config.grid)] for r in runs]
-        values = [{k: v for k, v in config.run_values(r).items() if k != "lfd.ratio"} for r in runs]
+        values = [
+            {**({"variant": config.run_variant(r)} if config.variants else {}),
+             **{k: v for k, v in config.run_values(r).items() if k != "lfd.ratio"}}
+            for r in runs
+        ]  # fmt: skip
         self.logger = RunLogger(
             self.run_dir, seeds, ratios, config.steps_per_epoch, cfg.logging.tensorboard,
             self.resume_epoch, values,

@@ -93,9 +93,13 @@ class RunSchema:
     total_steps: int = _TRAIN["total_steps"]
     epochs_per_chunk: int = _TRAIN["epochs_per_chunk"]
     seed: int = _TRAIN["seed"]
-    seeds: int = _TRAIN["seeds"]
+    # a count (seed, seed + 1, ...) or the seeds themselves: seeds=[0,1,2,200,201]
+    seeds: Any = _TRAIN["seeds"]
     lfd_sweep: list[float] = field(default_factory=list)
     sweep: SweepSchema = field(default_factory=SweepSchema)
+    # named grid points, each crossed with the sweep: {name: {lfd: {key: value}, ppo: {...}}}
+    # (the variant group holds whole grids: variant=attribution)
+    variants: dict[str, Any] = field(default_factory=dict)
     num_eval_envs: int = _TRAIN["num_eval_envs"]
     num_devices: int = _TRAIN["num_devices"]
     resume: str | None = None  # run dir to continue
@@ -132,7 +136,9 @@ def to_train_config(cfg: DictConfig) -> TrainConfig:
         total_steps=c["total_steps"],
         epochs_per_chunk=c["epochs_per_chunk"],
         seed=c["seed"],
-        seeds=c["seeds"],
+        seeds=len(c["seeds"]) if isinstance(c["seeds"], list) else c["seeds"],
+        seed_list=tuple(c["seeds"]) if isinstance(c["seeds"], list) else (),
+        variants=_variants(c["variants"]),
         lfd_sweep=tuple(c["lfd_sweep"]),
         sweep=tuple(
             (f"{group}.{k}", tuple(v))
@@ -163,3 +169,22 @@ def _known(group: str, values: dict, cls) -> dict:
 
 def _tuple(v):
     return tuple(v) if isinstance(v, list) else v
+
+
+def _variants(variants: dict) -> tuple:
+    """{name: {group: {key: value}}} -> ((name, (("group.key", value), ...)), ...)."""
+    from demoppo_jax.config import ConfigError
+
+    out = []
+    for name, point in (variants or {}).items():
+        if not isinstance(point, dict) or any(not isinstance(v, dict) for v in point.values()):
+            raise ConfigError(
+                f"variants.{name} must map groups to settings, e.g. {{lfd: {{threshold: 0.5}}}}; "
+                f"got {point!r}"
+            )
+        bad = sorted(set(point) - {"lfd", "ppo"})
+        if bad:
+            raise ConfigError(f"variants.{name}.{bad[0]}: only lfd and ppo settings vary per run")
+        out.append((str(name), tuple((f"{g}.{k}", _tuple(v)) for g, kv in point.items()
+                                     for k, v in kv.items())))  # fmt: skip
+    return tuple(out)

@@ -69,11 +69,13 @@ def knob(cfg, hp: dict | None, key: str):
 
 
 def select_mode(mode, options: tuple[str, ...], values: dict[str, jax.Array]) -> jax.Array:
-    """``values[mode]``; ``mode`` is a static name or a traced index into ``options``."""
+    """``values[mode]``; ``mode`` is a static name or a traced index into ``options`` (an
+    option no run takes may be absent from ``values``)."""
     if isinstance(mode, str):
         return values[mode]
-    out = values[options[-1]]
-    for i in range(len(options) - 2, -1, -1):
+    present = [i for i, o in enumerate(options) if o in values]
+    out = values[options[present[-1]]]
+    for i in reversed(present[:-1]):
         out = jnp.where(mode == i, values[options[i]], out)
     return out
 
@@ -166,6 +168,18 @@ def holdout_logprob(cfg: LfDConfig, networks, policy_params, normalizer, demos: 
     mean, log_std = networks.dist_params(policy_params, normalizer, demos.obs[-k:])
     raw = demo_target(cfg, networks, demos.action[-k:], hp)
     return jnp.mean(networks.raw_log_prob(raw, mean, log_std))
+
+
+def holdout_mismatch(cfg: LfDConfig, networks, policy_params, normalizer, demos: DemoFrames,
+                     hp: dict | None = None) -> jax.Array:  # fmt: skip
+    """Mean over the held-out demo frames and action dimensions of z^2, z the demo action's
+    distance to the policy's mean in its std units (for a Gaussian, 2 / |A| x the log-likelihood
+    the policy gives its mean minus the one it gives the demo action): 0 once the policy's mean
+    reproduces the demonstrations (``lfd.advantage=adaptive``)."""
+    k = max(1, num_holdout(cfg, demos.obs.shape[0]))
+    mean, log_std = networks.dist_params(policy_params, normalizer, demos.obs[-k:])
+    z = (demo_target(cfg, networks, demos.action[-k:], hp) - mean) * jnp.exp(-log_std)
+    return jnp.mean(z * z)
 
 
 def frames_from_dataset(dataset) -> DemoFrames:

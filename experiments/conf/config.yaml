@@ -7,6 +7,7 @@ defaults:
   - preset: paper
   - lfd: default
   - logging: default
+  - variant: null     # a named grid of variants (variant/attribution.yaml), one program
   - _self_
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none

@@ -1,0 +1,52 @@
+# The attribution grid (experiments/conf/variant/attribution.yaml: every variant x SEEDS as one
+# vmapped program), paper preset, the fixed MJX solver budget (1 iteration x 4 line-search
+# steps), STEPS env steps per run. Demonstrations carried (DEMOS) or, when absent, recorded on
+# the host CPU first. Stops before DEADLINE at a chunk boundary (time_limit_s); $OUT/$JOB.tgz
+# holds the run directory with its newest checkpoint: the next call continues it with
+# RESUME=<its unpacked run directory>.
+#   usage: DEADLINE=$(( $(date +%s) + 560 )) ENV_NAME=hopper bash bench/gpu/attribution.sh
+#   again on the same (warm) machine: the run in /tmp/attr continues; on a fresh one, with
+#          DEADLINE=... RESUME=runs/attr/hopper-attribution bash bench/gpu/attribution.sh
+#   PRELUDE=/dev/null DEADLINE=$(( $(date +%s) + 300 )) STEPS=8000 SEEDS='[0,1]' bash bench/gpu/attribution.sh
+source ${PRELUDE:-bench/gpu/prelude.sh}
+ENV_NAME=${ENV_NAME:-hopper}; OUT=${OUT:-/tmp/attribution-out}; JOB=${JOB:-$ENV_NAME-attribution}
+STEPS=${STEPS:-1000000}; SEEDS=${SEEDS:-[0,1,2,3,4,200,201,202,203,204,205,206,207,208,209]}
+R=/tmp/attr/$JOB; mkdir -p $OUT /tmp/attr
+case $ENV_NAME in
+  hopper) DEMOS=${DEMOS:-demos/hopper/sac100.npz}; EXPERT="expert.algo=sac expert.checkpoint=demos/hopper/expert_sac" ;;
+  *) DEMOS=${DEMOS:-demos/$ENV_NAME/ppo100.npz}; EXPERT="expert.checkpoint=demos/$ENV_NAME/expert_ppo/policy" ;;
+esac
+if [ -z "${RESUME:-}" ] && [ ! -f $DEMOS ]; then
+  t0=$SECONDS
+  JAX_PLATFORMS=cpu python3 -m experiments.make_demos env=$ENV_NAME $EXPERT episodes=100 \
+    out=$DEMOS > $OUT/demos.log 2>&1
+  echo "demos: exit $? after $((SECONDS - t0)) s" | tee -a $OUT/demos.log
+fi
+[ -f $DEMOS ] && echo "demos: $DEMOS $(sha256sum $DEMOS | cut -c1-16)"
+LEFT=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - $(date +%s) ))
+T=$(( LEFT - 60 ))
+if [ -d $R/checkpoints ] && [ -z "${FRESH:-}" ]; then  # a warm machine still holds the run
+  args="resume=$R total_steps=$STEPS"
+elif [ -n "${RESUME:-}" ]; then
+  rm -rf $R; cp -r $RESUME $R
+  args="resume=$R total_steps=$STEPS"
+else
+  args="env=$ENV_NAME variant=attribution seeds=$SEEDS total_steps=$STEPS
+    epochs_per_chunk=10 lfd.demos=$DEMOS +env.overrides.solver_iterations=1
+    +env.overrides.ls_iterations=4 logging.progress=false logging.tensorboard=false
+    logging.keep_checkpoints=1 logging.plot=false logging.run_dir=$R ${EXTRA:-}"
+fi
+echo "=== python3 -m experiments.run $args time_limit_s=$T" | tr -s ' \n' ' '; echo
+t0=$SECONDS
+timeout $((LEFT - 15)) python3 -m experiments.run $args time_limit_s=$T 2>&1 \
+  | grep -v -i -e warp -e warn > $OUT/$JOB.log
+echo "=== exit ${PIPESTATUS[0]} after $((SECONDS - t0)) s" | tee -a $OUT/$JOB.log
+grep -e "first chunk" -e "final" -e "time limit" -e "rror" -e "epoch" $OUT/$JOB.log | tail -8
+# the run directory less its checkpoint (small), then the checkpoint in 15 MiB parts when it
+# fits what a call brings back (RESUME on a fresh machine needs it carried back in)
+tar czf $OUT/$JOB.tgz -C /tmp/attr --exclude=checkpoints $JOB
+tar czf /tmp/attr/ckpt.tgz -C /tmp/attr $JOB/checkpoints
+if [ $(stat -c %s /tmp/attr/ckpt.tgz) -lt $((45 << 20)) ]; then
+  split -b 15M -d /tmp/attr/ckpt.tgz $OUT/$JOB-ckpt.tgz.
+fi
+ls -la $OUT
