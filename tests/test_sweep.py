@@ -41,7 +41,8 @@ def _train(trainer):
 @pytest.fixture(scope="module")
 def swept(reach_demos):
     # every sweepable setting of the kmeans method (dapg's: tests/test_guidance.py)
-    dapg = {"lfd.dapg_lambda0", "lfd.dapg_lambda1"}
+    # (lfd.selection: tests/test_variants.py)
+    dapg = {"lfd.dapg_lambda0", "lfd.dapg_lambda1", "lfd.selection"}
     assert set(ONE) | {k for k, _ in GRID} == set(SWEEPABLE) - dapg
     cfg = dataclasses.replace(BASE, seeds=2, sweep=GRID + tuple((k, (v,)) for k, v in ONE.items()))
     trainer = make_train(cfg, demos=reach_demos)

@@ -12,7 +12,10 @@ source ${PRELUDE:-bench/gpu/prelude.sh}
 ENV_NAME=${ENV_NAME:-hopper}; OUT=${OUT:-/tmp/attribution-out}; JOB=${JOB:-$ENV_NAME-attribution}
 STEPS=${STEPS:-1000000}; SEEDS=${SEEDS:-[0,1,2,3,4,200,201,202,203,204,205,206,207,208,209]}
 R=/tmp/attr/$JOB; mkdir -p $OUT /tmp/attr
+# Brax's bodies take the fixed solver budget; swimmer (our port) has no such keys
+SOLVER="+env.overrides.solver_iterations=1 +env.overrides.ls_iterations=4"
 case $ENV_NAME in
+  swimmer) SOLVER="" ;;&
   hopper) DEMOS=${DEMOS:-demos/hopper/sac100.npz}; EXPERT="expert.algo=sac expert.checkpoint=demos/hopper/expert_sac" ;;
   *) DEMOS=${DEMOS:-demos/$ENV_NAME/ppo100.npz}; EXPERT="expert.checkpoint=demos/$ENV_NAME/expert_ppo/policy" ;;
 esac
@@ -32,8 +35,7 @@ elif [ -n "${RESUME:-}" ]; then
   args="resume=$R total_steps=$STEPS"
 else
   args="env=$ENV_NAME variant=attribution seeds=$SEEDS total_steps=$STEPS
-    epochs_per_chunk=10 lfd.demos=$DEMOS +env.overrides.solver_iterations=1
-    +env.overrides.ls_iterations=4 logging.progress=false logging.tensorboard=false
+    epochs_per_chunk=10 lfd.demos=$DEMOS $SOLVER logging.progress=false logging.tensorboard=false
     logging.keep_checkpoints=1 logging.plot=false logging.run_dir=$R ${EXTRA:-}"
 fi
 echo "=== python3 -m experiments.run $args time_limit_s=$T" | tr -s ' \n' ' '; echo

@@ -95,3 +95,6 @@ PY
 # Brax-scale row with the calibrated setting (ant, humanoid; massive preset, seeds 100-102, H100)
 report $R/brax/calib-runs --out $R/brax/calib
 report $R/brax/calib-runs --metric eval --out $R/brax/calib/eval
+# Attribution (GPU, one program of 15 variants x seeds 0-4 + 200-209): which part earns the gain
+python -m experiments.attribution $R/attribution/runs/hopper-attribution --out $R/attribution \
+  --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution"

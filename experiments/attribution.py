@@ -1,0 +1,282 @@
+"""Which part of the guidance earns the gain: tables and figures of a variant grid.
+
+    python -m experiments.attribution experiments/results/attribution/runs/hopper-attribution \
+        --out experiments/results/attribution --tune-seeds 0-4
+
+Reads run directories trained with ``variant=...`` (one program of named variants x seeds,
+``experiments/conf/variant/attribution.yaml``). Settings are chosen on the tuning seeds only and
+every number of the tables comes from the other seeds:
+
+- PPO tuned: of the variants named ``ppo*``, the best training AUC on the tuning seeds;
+- PPO + BC in the loss, tuned: of the variants named ``bcaux_loss*``, the best training AUC
+  among those whose KL early stop fires in at most 20 % of epochs on the tuning seeds.
+
+Per variant (reporting seeds): IQM of each run's AUC (mean return over the run) and final return
+(mean of its last 10 % of logged points), training and deterministic-evaluation returns, with
+95 % stratified-bootstrap intervals; the Table-1 step ratio at 50 % of tuned PPO's maximum; the
+probability that a run of the variant beats one of tuned PPO, P(X > Y), with its interval
+(``experiments.stats``: rliable). Then the questions ``QUESTIONS`` asks, each as P(X > Y) on the
+training AUC, the evaluation AUC and the final evaluation return, beside the share of seeds in
+which X beats Y (runs of one seed share their initial networks and env draws: paired).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from demoppo_jax.experiments import report as rep
+from demoppo_jax.experiments import stats
+
+KL_STOP_MAX = 0.2  # the in-loss BC coefficient's tuning criterion (share of epochs)
+# (question, X, Y): variant names; "ppo_tuned" and "bcaux_loss_tuned" are the tuned choices
+QUESTIONS = (
+    ("the K-means filter (H = 1.0) over selection none", "kmeans_h1", "none"),
+    ("a binding filter (H = 0.9) over selection none", "kmeans_h09", "none"),
+    ("a binding filter (H = 0.5) over selection none", "kmeans_h05", "none"),
+    ("the advantage filter (td_positive) over the constant weight", "none_tdpos", "none"),
+    ("the adaptive weight over the constant weight", "none_adaptive", "none"),
+    ("bc_aux's decayed weight over the constant weight (both separate)", "bcaux_sep", "none"),
+    ("DAPG's weight over the constant weight (both separate)", "dapg_sep", "none"),
+    ("the separate form over the in-loss form (bc_aux, each tuned)", "bcaux_sep", "bcaux_loss_tuned"),
+    ("guidance (selection none, separate) over tuned PPO", "none", "ppo_tuned"),
+    ("calibrated DemoPPO (K-means H = 1.0) over tuned PPO", "kmeans_h1", "ppo_tuned"),
+    ("eq. 5 as written (lfd=paper) over tuned PPO", "paper", "ppo_tuned"),
+    ("tuned PPO over PPO at Table 2", "ppo_tuned", "ppo"),
+)  # fmt: skip
+SCORES = {  # score name -> (metric, kind)
+    "train AUC": ("train", "auc"),
+    "train final": ("train", "final"),
+    "eval AUC": ("eval", "auc"),
+    "eval final": ("eval", "final"),
+}
+
+
+def parse_seeds(text: str) -> set[int]:
+    """"0-4" or "0,1,2" -> {0, 1, 2, ...}."""
+    out = set()
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out.update(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
+def run_score(run: rep.Run, metric: str, kind: str) -> float:
+    """A run's AUC (mean of its logged returns, per epoch or per evaluation) or final return
+    (mean of the last 10 % of them, at least one)."""
+    v = run.columns[rep.metric_column(metric)]
+    v = rep._ffill(v)[np.isfinite(rep._ffill(v))]
+    if not v.size:
+        return math.nan
+    return float(v.mean() if kind == "auc" else v[-max(1, math.ceil(0.1 * len(v))) :].mean())
+
+
+def by_variant(runs: list[rep.Run]) -> dict[str, list[rep.Run]]:
+    out: dict[str, list[rep.Run]] = {}
+    for r in runs:
+        if "variant" not in r.config:
+            raise rep.ReportError(f"{r.source}: no variant column (not a variant grid)")
+        out.setdefault(str(r.config["variant"]), []).append(r)
+    return out
+
+
+def choose(variants: dict[str, list[rep.Run]], tune: set[int]) -> tuple[dict, list[list]]:
+    """The tuned choices on the tuning seeds: ({alias: variant}, rows of the tuning table)."""
+    rows, chosen = [], {}
+    for alias, prefix, kl_max in (("ppo_tuned", "ppo", None),
+                                  ("bcaux_loss_tuned", "bcaux_loss", KL_STOP_MAX)):  # fmt: skip
+        cands = []
+        for name, runs in variants.items():
+            if not (name == prefix or name.startswith(prefix + "_")):
+                continue
+            t = [r for r in runs if r.seed in tune]
+            if not t:
+                raise rep.ReportError(f"{name}: no run on the tuning seeds {sorted(tune)}")
+            auc = float(np.mean([run_score(r, "train", "auc") for r in t]))
+            kl = float(np.mean([np.nanmean(r.columns["train/kl_stopped"]) for r in t]))
+            ok = kl_max is None or kl <= kl_max
+            cands.append((auc if ok else -math.inf, name))
+            rows.append([alias, name, len(t), round(auc, 1), round(kl, 3), ok])
+        if cands:
+            best = max(cands)
+            if math.isfinite(best[0]):
+                chosen[alias] = best[1]
+    for row in rows:
+        row.append(chosen.get(row[0]) == row[1])
+    return chosen, rows
+
+
+def _parts(run: rep.Run) -> str:
+    c = run.config
+    if run.ratio == 0:
+        return "—"
+    sel = c.get("lfd.selection", "kmeans")
+    sel = f"K-means H={c.get('lfd.threshold')}" if sel == "kmeans" else "none"
+    form = {"separate": "separate", "unclipped": "in loss", "clipped": "in loss, clipped"}
+    return f"{sel} · {c.get('lfd.advantage')} · {form.get(c.get('lfd.term'), c.get('lfd.term'))}"
+
+
+def _fmt(t: tuple[float, float, float], nd: int = 0) -> str:
+    return f"{t[0]:.{nd}f} [{t[1]:.{nd}f}, {t[2]:.{nd}f}]"
+
+
+def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bool) -> str:
+    runs = [r for d in rep.find_run_dirs([path]) for r in rep.load_runs(d)]
+    env = runs[0].config["env.name"]
+    variants = by_variant(runs)
+    tune = parse_seeds(tune_text)
+    chosen, tuning_rows = choose(variants, tune)
+    for alias, name in chosen.items():
+        variants[alias] = variants[name]
+    test = {k: [r for r in v if r.seed not in tune] for k, v in variants.items()}
+    seeds = sorted({r.seed for v in test.values() for r in v})
+    if not seeds:
+        raise rep.ReportError(f"no run outside the tuning seeds {sorted(tune)}")
+    score = {s: {k: np.array([[run_score(r, *m)] for r in v]) for k, v in test.items()}
+             for s, m in SCORES.items()}  # fmt: skip
+    iqms = {s: stats.iqm(score[s], reps, seed) for s in SCORES}
+    base = chosen.get("ppo_tuned", "ppo")
+    poi = stats.probability_of_improvement(
+        {k: (score["train AUC"][k], score["train AUC"][base]) for k in test}, reps, seed
+    )
+    # Table-1 step ratios at 50 % of tuned PPO's maximum, with the report's bootstrap
+    order = [base] + [k for k in test if k != base and k not in chosen]
+    methods = [rep.Method(env, (k,), k, test[k]) for k in order]
+    curves = rep.build_curves(env, methods, "train", 5)
+    ratio50 = {c.demo.label: (c.steps[rep.LEVELS.index(50), 2], *c.ci[rep.LEVELS.index(50)])
+               for c in rep.compare(curves, min(reps, 2000), seed)}  # fmt: skip
+    outp = Path(out)
+    outp.mkdir(parents=True, exist_ok=True)
+    header = ["variant", "parts", "seeds", "train AUC (IQM)", "train final (IQM)",
+              "eval AUC (IQM)", "eval final (IQM)", f"steps to 50 % / {base}'s",
+              f"P(> {base}) on train AUC", "selected fraction", "KL-stop rate"]  # fmt: skip
+    rows, md = [], []
+    for k in [v for v in test if v not in chosen]:
+        r0 = test[k][0]
+        sel = np.nanmean([np.nanmean(r.columns.get("lfd/selected_frac", [np.nan])) for r in test[k]])
+        kl = np.nanmean([np.nanmean(r.columns["train/kl_stopped"]) for r in test[k]])
+        r50 = ratio50.get(k)
+        tag = " (PPO tuned)" if k == chosen.get("ppo_tuned") else (
+            " (in-loss BC tuned)" if k == chosen.get("bcaux_loss_tuned") else "")  # fmt: skip
+        cells = [k + tag, _parts(r0), len(test[k])] + [_fmt(iqms[s][k]) for s in SCORES] + [
+            "1 (baseline)" if k == base else
+            (f"{r50[0]:.2f} [{r50[1]:.2f}, {r50[2]:.2f}]" if r50 else "n/a"),
+            "—" if k == base else _fmt(poi[k], 2),
+            "n/a" if r0.ratio == 0 else f"{sel:.2f}", f"{kl:.2f}",
+        ]  # fmt: skip
+        rows.append(cells)
+        md.append("| " + " | ".join(str(c) for c in cells) + " |")
+    rep._csv(outp / f"{env}_table.csv", header, rows)
+    # the questions: P(X > Y) per score, and the paired share of seeds where X beats Y
+    qhead = ["question", "X", "Y"] + [f"P(X > Y), {s}" for s in ("train AUC", "eval AUC",
+                                                               "eval final")] + ["seeds X > Y (train AUC)"]  # fmt: skip
+    qrows, qmd = [], []
+    for text, x, y in QUESTIONS:
+        if x not in test or y not in test:
+            continue
+        cells = [text, chosen.get(x, x) if x in chosen else x, chosen.get(y, y) if y in chosen else y]
+        for s in ("train AUC", "eval AUC", "eval final"):
+            p = stats.probability_of_improvement({"q": (score[s][x], score[s][y])}, reps, seed)["q"]
+            cells.append(_fmt(p, 2))
+        sx = {r.seed: run_score(r, "train", "auc") for r in test[x]}
+        sy = {r.seed: run_score(r, "train", "auc") for r in test[y]}
+        common = sorted(set(sx) & set(sy))
+        cells.append(f"{sum(sx[s] > sy[s] for s in common)} of {len(common)}")
+        qrows.append(cells)
+        qmd.append("| " + " | ".join(str(c) for c in cells) + " |")
+    rep._csv(outp / f"{env}_questions.csv", qhead, qrows)
+    rep._csv(outp / f"{env}_tuning.csv",
+             ["choice", "candidate", "tuning seeds", "train AUC (mean)", "KL-stop rate",
+              "meets the KL criterion", "chosen"], tuning_rows)  # fmt: skip
+    lines = [
+        f"# {env}: which part earns the gain",
+        "",
+        f"Reporting seeds {seeds[0]}–{seeds[-1]} ({len(seeds)}); settings chosen on seeds "
+        f"{tune_text} only (`{env}_tuning.csv`): PPO tuned = `{chosen.get('ppo_tuned')}`, "
+        f"in-loss BC tuned = `{chosen.get('bcaux_loss_tuned')}`. IQM over seeds with 95 % "
+        "stratified-bootstrap intervals; P(X > Y): the probability that a run of X beats one "
+        "of Y (rliable). AUC: the mean return over the run; final: its last 10 %.",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+        *md,
+        "",
+        "| " + " | ".join(qhead) + " |",
+        "|" + "---|" * len(qhead),
+        *qmd,
+        "",
+    ]
+    (outp / f"{env}_table.md").write_text("\n".join(lines))
+    if plots:
+        _plot(outp, env, test, chosen, base, poi)
+    return "\n".join(lines)
+
+
+CURVES = ("ppo", "ppo_tuned", "kmeans_h1", "none", "kmeans_h05", "none_tdpos", "bcaux_sep",
+          "bcaux_loss_tuned", "paper")  # fmt: skip
+
+
+def _plot(out: Path, env: str, test: dict, chosen: dict, base: str, poi: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+    for ax, metric in zip(axes, ("train", "eval")):
+        col = rep.metric_column(metric)
+        for k in CURVES:
+            if k not in test:
+                continue
+            runs = test[k]
+            v = np.stack([rep._ffill(r.columns[col]) for r in runs])
+            keep = np.isfinite(v).all(axis=0)
+            steps = runs[0].steps[keep]
+            v = rep.smooth(v[:, keep], 5 if metric == "train" else 1)
+            name = f"{k} = {chosen[k]}" if k in chosen else k
+            ax.plot(steps, v.mean(0), label=name, lw=1.4)
+        ax.set_xlabel("env steps per run")
+        ax.set_ylabel(f"{metric} return (mean over seeds)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / f"{env}_curves.png", dpi=110)
+    plt.close(fig)
+    names = [k for k in poi if k != base and k not in chosen]
+    fig, ax = plt.subplots(figsize=(6.5, 0.32 * len(names) + 1.2))
+    for i, k in enumerate(names):
+        p, lo, hi = poi[k]
+        ax.errorbar([p], [i], xerr=[[p - lo], [hi - p]], fmt="o", color="C0", capsize=3)
+    ax.axvline(0.5, color="gray", ls="--", lw=1)
+    ax.set_yticks(range(len(names)), names, fontsize=8)
+    ax.set_xlim(0, 1)
+    ax.set_xlabel(f"P(variant > {base}) on the training AUC, 95 % interval")
+    fig.tight_layout()
+    fig.savefig(out / f"{env}_poi.png", dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="python -m experiments.attribution",
+                                description=__doc__.split("\n")[0])  # fmt: skip
+    p.add_argument("path", help="a variant grid's run directory")
+    p.add_argument("--out", required=True, help="folder for the tables and figures")
+    p.add_argument("--tune-seeds", default="0-4", help="seeds the choices are made on (0-4)")
+    p.add_argument("--resamples", type=int, default=5000, help="bootstrap resamples")
+    p.add_argument("--seed", type=int, default=0, help="bootstrap random seed")
+    p.add_argument("--no-plots", action="store_true")
+    a = p.parse_args(argv)
+    try:
+        print(analyse(a.path, a.out, a.tune_seeds, a.resamples, a.seed, not a.no_plots))
+    except (rep.ReportError, stats.StatsUnavailable) as e:
+        print(f"error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,226 @@
+"""Guidance as parts (selection x weight x form) in named variants of one program, seed lists,
+the attribution report and its rliable statistics (probe env, CPU)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from brax.training.acme import running_statistics
+from hydra import compose, initialize_config_dir
+
+from demoppo_jax import demos as demos_io
+from demoppo_jax import guidance
+from demoppo_jax.config import ConfigError, LfDConfig, PPOConfig, TrainConfig
+from demoppo_jax.experiments import attribution, stats
+from demoppo_jax.experiments import run as run_cli
+from demoppo_jax.experiments.schema import to_train_config
+from demoppo_jax.guidance.base import EpochContext, max_demo_frames
+from demoppo_jax.networks import make_networks
+from demoppo_jax.train import make_train
+
+CONF = str((Path(run_cli.__file__).parent / "conf").absolute())
+PPO = PPOConfig(num_envs=4, unroll_length=8, update_epochs=3, policy_hidden=(8,), value_hidden=(8,))
+BASE = TrainConfig(
+    env="probe_reach", total_steps=2 * PPO.batch_size, epochs_per_chunk=2, num_eval_envs=0,
+    ppo=PPO, lfd=LfDConfig(ratio=0.5, num_clusters=3, kmeans_iters=5, holdout=0.1),
+)  # fmt: skip
+VARIANTS = (
+    ("ppo", (("lfd.ratio", 0.0),)),
+    ("none_decayed", (("lfd.selection", "none"), ("lfd.advantage", "decayed"),
+                      ("lfd.decay", 0.5))),
+    ("kmeans_dapg", (("lfd.threshold", 0.6), ("lfd.advantage", "dapg"),
+                     ("lfd.term", "unclipped"))),
+    ("none_adaptive", (("lfd.selection", "none"), ("lfd.advantage", "adaptive"))),
+)  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- config
+
+
+def test_variants_cross_the_sweep_and_fill_in_the_config_values():
+    cfg = dataclasses.replace(BASE, variants=VARIANTS[:2], sweep=(("ppo.gamma", (0.9, 0.99)),),
+                              seeds=2, seed_list=(3, 200))  # fmt: skip
+    cfg.validate()
+    assert cfg.num_runs == 2 * 2 * 2
+    assert cfg.variant_names == ("ppo", "ppo", "none_decayed", "none_decayed")
+    base = {"lfd.selection": "kmeans", "lfd.advantage": "constant", "lfd.decay": 0.97}
+    assert cfg.grid[0] == {"lfd.ratio": 0.0, **base, "ppo.gamma": 0.9}
+    assert cfg.grid[3] == {"lfd.ratio": 0.5, "lfd.selection": "none", "lfd.advantage": "decayed",
+                           "lfd.decay": 0.5, "ppo.gamma": 0.99}  # fmt: skip
+    assert [cfg.run_seed(r) for r in (0, 3, 4, 7)] == [3, 3, 200, 200]
+    assert cfg.run_variant(6) == "none_decayed" and cfg.ratios == (0.0, 0.0, 0.5, 0.5)
+    back = TrainConfig.from_dict(cfg.to_dict())
+    assert back == cfg
+
+
+@pytest.mark.parametrize(
+    "change,match",
+    [
+        (dict(variants=(("a", (("lfd.num_clusters", 4),)),)), r"variants\.a\.lfd\.num_clusters "
+                                                              r"cannot vary per run"),
+        (dict(variants=(("a", ()), ("a", ()))), r"variant names must differ"),
+        (dict(variants=(("a b", ()),)), r"variant name 'a b' must be letters"),
+        (dict(variants=(("a", (("lfd.coef", 0.1),)),), sweep=(("lfd.coef", (0.2,)),)),
+         r"lfd\.coef is both swept and set by variants\.a"),
+        (dict(variants=(("x", (("lfd.selection", "filter"),)),)),
+         r"variants\.x: lfd\.selection must be one of kmeans, none; got 'filter'"),
+        (dict(variants=(("x", (("lfd.advantage", "adaptive"), ("lfd.holdout", 0.0))),)),
+         r"lfd\.holdout cannot vary per run"),
+        (dict(lfd=LfDConfig(ratio=0.5, advantage="adaptive", holdout=0.0)),
+         r"lfd\.advantage=adaptive .* lfd\.holdout must be > 0, got 0\.0"),
+        (dict(seeds=2, seed_list=(1, 1)), r"seeds must differ, got \[1, 1\]"),
+        (dict(seeds=3, seed_list=(1, 2)), r"seeds = 3 but seed_list has 2 seeds"),
+        (dict(seeds=1, seed_list=(-1,)), r"seeds must be integers >= 0, got -1"),
+    ],
+)  # fmt: skip
+def test_bad_variants_and_seeds_are_refused(change, match):
+    with pytest.raises(ConfigError, match=match):
+        dataclasses.replace(BASE, **change).validate()
+
+
+def test_the_attribution_group_composes_into_named_variants():
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose("config", overrides=["variant=attribution", "seeds=[0,1,200]"])
+    tc = to_train_config(cfg)
+    tc.validate()
+    names = [n for n, _ in tc.variants]
+    assert names[:5] == ["ppo", "ppo_kl03", "ppo_lr1e-3", "kmeans_h1", "none"]
+    assert dict(dict(tc.variants)["none"]) == {"lfd.ratio": 0.4, "lfd.selection": "none"}
+    assert tc.seed_values == (0, 1, 200) and tc.num_runs == 3 * len(names)
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        bad = compose("config", overrides=["+variants.x.env.name=ant"])
+    with pytest.raises(ConfigError, match=r"variants\.x\.env: only lfd and ppo settings"):
+        to_train_config(bad)
+
+
+# ----------------------------------------------------------------------------- the parts
+
+
+N, OBS, ACT = 16, 3, 2
+
+
+@pytest.fixture(scope="module")
+def tiny(reach_demos_factory):
+    net = make_networks(OBS, ACT, PPOConfig(policy_hidden=(8,), value_hidden=(8,)))
+    pp, vp = net.init(jax.random.PRNGKey(0))
+    rng = np.random.default_rng(0)
+    e_obs = jnp.asarray(rng.normal(size=(N, OBS)), jnp.float32)
+    norm = running_statistics.update(net.init_normalizer(), e_obs)
+    d = reach_demos_factory(n=64, size=OBS)
+    return net, pp, vp, norm, e_obs, d.replace(action=d.action[:, :ACT])
+
+
+def _batch(tiny, cfg, epoch=3, hparams=None):
+    net, pp, vp, norm, e_obs, d = tiny
+    ctx = EpochContext(
+        key=jax.random.PRNGKey(7), epoch=jnp.int32(epoch), ratio=jnp.float32(0.5), e_obs=e_obs,
+        e_action=jnp.zeros((N, ACT)), e_advantage=jnp.linspace(-1.5, 2.5, N),
+        e_td=jnp.zeros((N,)), policy_params=pp, value_params=vp, normalizer=norm, demos=d,
+        gamma=0.99, reward_scaling=1.0, hparams=hparams or {},
+    )  # fmt: skip
+    return guidance.make(cfg, net, max_demo_frames(0.75, N, 1)).batch(ctx)
+
+
+def test_each_weight_is_its_formula(tiny):
+    net, pp, _, norm, _, d = tiny
+    lfd = LfDConfig(ratio=0.5, selection="none", advantage_constant=2.0, decay=0.5, holdout=0.25,
+                    dapg_lambda0=0.2, dapg_lambda1=0.5)  # fmt: skip
+    aux, m = _batch(tiny, dataclasses.replace(lfd, advantage="decayed"))
+    np.testing.assert_allclose(aux.weight, 2.0 * 0.5**3)
+    assert float(m["lfd/selected_frac"]) == 1.0 and float(aux.mask.sum()) == 8  # floor(0.5 * 16)
+    aux, _ = _batch(tiny, dataclasses.replace(lfd, advantage="dapg"))  # paper: x max_E A = 2.5
+    np.testing.assert_allclose(aux.weight, 0.2 * 0.5**3 * 2.5 * 8 / N, rtol=1e-6)
+    aux, _ = _batch(tiny, dataclasses.replace(lfd, advantage="adaptive"))
+    k = int(0.25 * 64)  # the held-out frames: the last 16
+    mean, log_std = net.dist_params(pp, norm, d.obs[-k:])
+    z2 = np.mean(((np.asarray(d.action[-k:]) - mean) / np.exp(log_std)) ** 2)
+    np.testing.assert_allclose(aux.weight, 2.0 * min(1.0, z2), rtol=1e-5)
+
+
+def test_selection_none_keeps_the_frames_kmeans_would_judge(tiny):
+    """Static none, swept none and swept kmeans draw the same frames; none keeps every active
+    one, kmeans the ones within H (here fewer)."""
+    cfg = LfDConfig(ratio=0.5, num_clusters=3, threshold_mode="absolute", threshold=1.2)
+    k_aux, k_m = _batch(tiny, cfg)
+    n_aux, _ = _batch(tiny, dataclasses.replace(cfg, selection="none"))
+    for idx, ref in ((1, n_aux), (0, k_aux)):  # traced: an index into SELECTIONS
+        aux, _ = _batch(tiny, cfg, hparams={"lfd.selection": jnp.int32(idx)})
+        np.testing.assert_array_equal(aux.obs, ref.obs)
+        np.testing.assert_array_equal(aux.mask, ref.mask)
+    np.testing.assert_array_equal(n_aux.obs, k_aux.obs)
+    assert float(n_aux.mask.sum()) == 8 and 0 < float(k_aux.mask.sum()) < 8
+
+
+def test_variant_grid_equals_the_variants_trained_apart(reach_demos):
+    """Each named variant of one program == that variant trained alone with static settings."""
+    cfg = dataclasses.replace(BASE, variants=VARIANTS)
+    t = make_train(cfg, demos=reach_demos)
+    state = t.init_runs(t.run_keys(), t.run_ratios())
+    _, metrics = jax.device_get(t.chunk(state, t.demos))
+    for r, (name, _) in enumerate(VARIANTS):
+        solo = make_train(cfg.at(cfg.grid[r]), demos=reach_demos)
+        s = solo.init_runs(solo.run_keys(), solo.run_ratios())
+        _, m1 = jax.device_get(solo.chunk(s, solo.demos))
+        for k, v in m1.items():
+            np.testing.assert_allclose(metrics[k][r], v[0], rtol=2e-5, atol=1e-6,
+                                       err_msg=f"{name} {k}")  # fmt: skip
+    assert np.all(metrics["lfd/separate_updates"][[1, 3]] > 0)  # separate: the default form
+    assert np.all(metrics["lfd/separate_updates"][2] == 0)  # unclipped: inside PPO's loss
+
+
+# ----------------------------------------------------------------------------- statistics
+
+
+def test_rliable_statistics_by_hand():
+    from scipy import stats as sps
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(12, 1))
+    point, lo, hi = stats.iqm({"x": x}, reps=500)["x"]
+    assert point == pytest.approx(sps.trim_mean(x[:, 0], 0.25)) and lo < point < hi
+    p = stats.probability_of_improvement(
+        {"up": (x + 10, x), "same": (x, x), "down": (x, x + 10)}, reps=500
+    )
+    assert p["up"] == (1.0, 1.0, 1.0) and p["down"] == (0.0, 0.0, 0.0)
+    assert p["same"][0] == pytest.approx(0.5) and p["same"][1] < 0.5 < p["same"][2]
+
+
+def test_attribution_report_chooses_on_the_tuning_seeds_only(reach_demos, tmp_path):
+    """A variant grid trained through the run session, then ``experiments.attribution``: the
+    tuned choices come from seeds 0-1, every table row from seeds 200-201."""
+    path = tmp_path / "demos.npz"
+    n = reach_demos.obs.shape[0]
+    demos_io.save(demos_io.from_arrays(
+        np.asarray(reach_demos.obs), np.asarray(reach_demos.next_obs),
+        np.asarray(reach_demos.action), np.asarray(reach_demos.reward),
+        np.zeros(n, bool), np.arange(n) % 32 == 31, np.arange(n) // 32, env="probe_reach",
+    ), path)  # fmt: skip
+    run_dir = tmp_path / "grid"
+    variants = {"ppo": {"lfd": {"ratio": 0.0}}, "ppo_b": {"lfd": {"ratio": 0.0},
+                "ppo": {"policy_lr": 1e-2}}, "none": {"lfd": {"selection": "none"}},
+                "bcaux_loss_a": {"lfd": {"selection": "none", "advantage": "decayed",
+                                         "term": "unclipped", "coef": 0.3}}}  # fmt: skip
+    overrides = ["env=probe_reach", "preset=tiny", "logging.progress=false",
+                 "logging.tensorboard=false", "compilation_cache_dir=null", "total_steps=128",
+                 "epochs_per_chunk=2", "num_eval_envs=2", "seeds=[0,1,200,201]", "lfd.ratio=0.5",
+                 f"lfd.demos={path}", f"logging.run_dir={run_dir}"]  # fmt: skip
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+        cfg.variants = variants
+        summary = run_cli.train(cfg, overrides=overrides)
+    assert summary["exit_code"] == 0
+    text = attribution.analyse(str(run_dir), str(tmp_path / "out"), "0-1", 200, 0, True)
+    assert "Reporting seeds 200–201 (2)" in text
+    tuning = (tmp_path / "out" / "probe_reach_tuning.csv").read_text().splitlines()
+    assert len(tuning) == 1 + 3  # two PPO candidates, one in-loss BC candidate
+    for f in ("table.md", "table.csv", "questions.csv", "curves.png", "poi.png"):
+        assert (tmp_path / "out" / f"probe_reach_{f}").is_file(), f
+    rows = (tmp_path / "out" / "probe_reach_table.csv").read_text().splitlines()[1:]
+    assert [r.split(",")[0].split(" (")[0] for r in rows] == ["ppo", "ppo_b", "none",
+                                                              "bcaux_loss_a"]  # fmt: skip
+    assert all(",2," in r for r in rows)  # two reporting seeds each
