@@ -23,6 +23,7 @@ import time
 import warnings
 from pathlib import Path
 
+import numpy as np
 from hydra import compose
 from omegaconf import DictConfig, OmegaConf
 
@@ -149,8 +150,11 @@ def make_demos(cfg: DictConfig) -> Path:
         raise UserError(f"unknown env {name!r}; valid names: {', '.join(envs.names())}")
     if cfg.expert.algo not in ("ppo", "sac", "scripted"):
         raise UserError(f"expert.algo must be 'ppo', 'sac' or 'scripted', got {cfg.expert.algo!r}")
-    if cfg.episodes < 1 or cfg.expert.total_steps < 1:
-        raise UserError("episodes and expert.total_steps must be >= 1")
+    if cfg.episodes < 1:
+        raise UserError(f"episodes must be >= 1, got {cfg.episodes}")
+    if cfg.expert.total_steps < 1:
+        raise UserError(f"expert.total_steps must be >= 1, got {cfg.expert.total_steps}")
+    _check_mix(cfg.mix)
     scripted = envs.spec(name).scripted_expert
     if cfg.expert.algo == "scripted":
         if scripted is None:
@@ -218,14 +222,27 @@ def make_demos(cfg: DictConfig) -> Path:
     elif algo == "sac":
         policy, steps = _sac_policy(expert_dir, env)
     t1 = time.perf_counter()
+    n_bad = round(cfg.mix.share * cfg.episodes)
     rec = recording.record_episodes(
         env,
         policy,
-        num_episodes=cfg.episodes,
+        num_episodes=cfg.episodes - n_bad,
         key=jax.random.PRNGKey(cfg.seed + 1),
         max_parallel=cfg.max_parallel,
         progress=True,
     )
+    mix = {}
+    if n_bad:
+        bad = recording.record_episodes(
+            env, _bad_policy(cfg.mix, policy, env.action_size), num_episodes=n_bad,
+            key=jax.random.PRNGKey(cfg.seed + 2), max_parallel=cfg.max_parallel, progress=True,
+        )  # fmt: skip
+        mix = {"share": float(cfg.mix.share), "policy": cfg.mix.policy, "bad_episodes": n_bad,
+               "expert_return_mean": float(np.mean(rec["episode_returns"])),
+               "bad_return_mean": float(np.mean(bad["episode_returns"]))}  # fmt: skip
+        if cfg.mix.policy == "noise":
+            mix["noise_std"] = float(cfg.mix.noise_std)
+        rec = mix_episodes(rec, bad, np.random.default_rng(cfg.seed))
     returns = rec.pop("episode_returns")
     ds = demos.from_arrays(
         **rec,
@@ -238,6 +255,7 @@ def make_demos(cfg: DictConfig) -> Path:
             "checkpoint": str(expert_dir),
             "train_seconds": round(train_s, 1),
             **({"scripted": script_kw} if algo == "scripted" else {}),
+            **({"mix": mix} if mix else {}),
         },
     )
     demos.save(ds, out)
@@ -261,6 +279,54 @@ def make_demos(cfg: DictConfig) -> Path:
         f"return {mean:.1f} ± {float(ds.meta['return_std']):.1f}; recorded in "
         f"{time.perf_counter() - t1:.0f}s, expert trained in {train_s:.0f}s)"
     )
+    return out
+
+
+MIX_POLICIES = ("noise", "random")
+
+
+def _check_mix(mix) -> None:
+    if not (isinstance(mix.share, (int, float)) and 0.0 <= mix.share < 1.0):
+        raise UserError(f"mix.share must be in [0, 1), got {mix.share!r}")
+    if mix.policy not in MIX_POLICIES:
+        raise UserError(f"mix.policy must be one of {', '.join(MIX_POLICIES)}, got {mix.policy!r}")
+    if not (isinstance(mix.noise_std, (int, float)) and mix.noise_std > 0):
+        raise UserError(f"mix.noise_std must be > 0, got {mix.noise_std!r}")
+
+
+def _bad_policy(mix, expert, action_size: int):
+    """The bad episodes' policy: the expert's action plus N(0, noise_std^2) noise, or uniform
+    actions (the recorder clips to [-1, 1])."""
+    import jax
+
+    if mix.policy == "random":
+        return lambda obs, key: jax.random.uniform(key, (obs.shape[0], action_size), minval=-1.0,
+                                                   maxval=1.0)  # fmt: skip
+
+    def noisy(obs, key):
+        k_exp, k_noise = jax.random.split(key)
+        a = expert(obs, k_exp)
+        return a + mix.noise_std * jax.random.normal(k_noise, a.shape)
+
+    return noisy
+
+
+def mix_episodes(good: dict, bad: dict, rng: np.random.Generator) -> dict:
+    """Two recordings' episodes in one random order (so the held-out last frames mix both),
+    episode ids renumbered; ``episode_returns`` follows the order."""
+    eps = [(rec, e) for rec in (good, bad) for e in range(len(rec["episode_returns"]))]
+    order = rng.permutation(len(eps))
+    parts = {k: [] for k in good if k != "episode_returns"}
+    returns = []
+    for new_id, i in enumerate(order):
+        rec, e = eps[i]
+        sel = rec["episode_id"] == e
+        for k in parts:
+            parts[k].append(np.full(sel.sum(), new_id, rec[k].dtype) if k == "episode_id"
+                            else rec[k][sel])  # fmt: skip
+        returns.append(rec["episode_returns"][e])
+    out = {k: np.concatenate(v) for k, v in parts.items()}
+    out["episode_returns"] = np.asarray(returns)
     return out
 
 

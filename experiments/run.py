@@ -385,6 +385,7 @@ class RunSession:
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         self.saved_chunk, self.saved_epoch = self.start_chunk - 1, self.resume_epoch
         self.t_start = time.perf_counter()
+        wakeup = self._stop_at_once_until_first_chunk()
         print("compiling the training chunk (the first one waits for it) ...", flush=True)
         try:
             self.state, _ = run_chunks(
@@ -412,10 +413,44 @@ class RunSession:
         finally:
             for s, h in old.items():
                 signal.signal(s, h)
+            signal.set_wakeup_fd(wakeup)
+            for sock in self._wakeup:
+                sock.close()
             if self.bar is not None:
                 self.bar.close()
             self.saver.close()
             self.logger.close()
+
+    def _stop_at_once_until_first_chunk(self):
+        """Until the first chunk of this process has finished there is nothing new to save, and a
+        Python signal handler would only run once the compile returns (minutes): a signal then
+        ends the process at once, from a thread woken by ``signal.set_wakeup_fd``. Returns the
+        previous wakeup fd (restored after the loop)."""
+        import socket
+        import threading
+
+        r, w = socket.socketpair()
+        w.setblocking(False)
+        previous = signal.set_wakeup_fd(w.fileno())
+        self._wakeup = (r, w)
+
+        def watch():
+            while True:
+                data = r.recv(1)
+                if not data or self.last is not None:
+                    return
+                if data[0] in (signal.SIGINT, signal.SIGTERM):
+                    kept = ("nothing was saved" if self.saved_epoch is None else
+                            f"checkpoint {self.saved_epoch} is kept")  # fmt: skip
+                    try:
+                        print(f"\nsignal {data[0]} before the first chunk finished: stopping "
+                              f"now ({kept}; resume={self.run_dir} continues)", flush=True)
+                    except (OSError, ValueError):  # stdout gone (| tee, then Ctrl-C)
+                        pass
+                    os._exit(128 + data[0])
+
+        threading.Thread(target=watch, daemon=True).start()
+        return previous
 
     def _on_signal(self, signum, _frame) -> None:
         self.stop_signal = signum

@@ -93,8 +93,9 @@ class RunSchema:
     total_steps: int = _TRAIN["total_steps"]
     epochs_per_chunk: int = _TRAIN["epochs_per_chunk"]
     seed: int = _TRAIN["seed"]
-    # a count (seed, seed + 1, ...) or the seeds themselves: seeds=[0,1,2,200,201]
-    seeds: Any = _TRAIN["seeds"]
+    seeds: int = _TRAIN["seeds"]
+    # the seeds themselves, when not seed, seed + 1, ...: seed_list=[0,1,2,200,201] (sets seeds)
+    seed_list: list[int] = field(default_factory=list)
     lfd_sweep: list[float] = field(default_factory=list)
     sweep: SweepSchema = field(default_factory=SweepSchema)
     # named grid points, each crossed with the sweep: {name: {lfd: {key: value}, ppo: {...}}}
@@ -136,8 +137,8 @@ def to_train_config(cfg: DictConfig) -> TrainConfig:
         total_steps=c["total_steps"],
         epochs_per_chunk=c["epochs_per_chunk"],
         seed=c["seed"],
-        seeds=len(c["seeds"]) if isinstance(c["seeds"], list) else c["seeds"],
-        seed_list=tuple(c["seeds"]) if isinstance(c["seeds"], list) else (),
+        seeds=_seeds(c["seeds"], c["seed_list"]),
+        seed_list=tuple(c["seed_list"]),
         variants=_variants(c["variants"]),
         lfd_sweep=tuple(c["lfd_sweep"]),
         sweep=tuple(
@@ -188,3 +189,12 @@ def _variants(variants: dict) -> tuple:
         out.append((str(name), tuple((f"{g}.{k}", _tuple(v)) for g, kv in point.items()
                                      for k, v in kv.items())))  # fmt: skip
     return tuple(out)
+
+
+def _seeds(seeds: int, seed_list: list[int]) -> int:
+    """The seed count: ``seed_list``'s length when given (``seeds`` then left at 1 or equal)."""
+    from demoppo_jax.config import ConfigError
+
+    if seed_list and seeds not in (_TRAIN["seeds"], len(seed_list)):
+        raise ConfigError(f"seeds={seeds} but seed_list has {len(seed_list)} seeds: give one of them")
+    return len(seed_list) or seeds

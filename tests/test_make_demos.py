@@ -64,6 +64,21 @@ def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
         ds3 = demos.load(out3, env="probe_reach")
         np.testing.assert_array_equal(np.asarray(ds.action), np.asarray(ds3.action))
         assert ds3.meta["expert"]["train_steps"] == ds.meta["expert"]["train_steps"]
+        # demonstrations that are not all good: 2 of 4 episodes from a bad policy, in a random
+        # episode order, described in the header
+        for policy in ("random", "noise"):
+            out4 = tmp_path / f"mixed_{policy}.npz"
+            make_demos.main(["env=probe_reach", f"expert.checkpoint={policy_dir}", "episodes=4",
+                             f"out={out4}", "mix.share=0.5", f"mix.policy={policy}",
+                             "mix.noise_std=0.5"])  # fmt: skip
+            ds4 = demos.load(out4, env="probe_reach")
+            mix = ds4.meta["expert"]["mix"]
+            assert ds4.meta["num_episodes"] == 4 and ds4.num_frames == 4 * 8
+            assert mix["policy"] == policy and mix["bad_episodes"] == 2 and mix["share"] == 0.5
+            assert ("noise_std" in mix) == (policy == "noise")
+            assert mix["bad_return_mean"] < mix["expert_return_mean"]
+            ids = np.asarray(ds4.episode_id)
+            assert sorted(set(ids.tolist())) == [0, 1, 2, 3] and np.all(np.diff(ids) >= 0)
     assert "demos:" in capsys.readouterr().out
 
 
@@ -79,6 +94,18 @@ def test_bad_algo_and_missing_checkpoint(tmp_path):
             ]
         )
     assert not (tmp_path / "x.npz").exists()
+
+
+@pytest.mark.parametrize("arg,match", [
+    ("mix.share=1.0", "mix.share must be in [0, 1), got 1.0"),
+    ("mix.policy=bad", "mix.policy must be one of noise, random, got 'bad'"),
+    ("mix.noise_std=0", "mix.noise_std must be > 0, got 0"),
+    ("episodes=0", "episodes must be >= 1, got 0"),
+])  # fmt: skip
+def test_bad_mix_and_counts_are_refused_before_recording(tmp_path, capsys, arg, match):
+    with pytest.raises(SystemExit):
+        make_demos.main(["env=probe_reach", arg, f"out={tmp_path / 'x.npz'}"])
+    assert match in capsys.readouterr().err and not (tmp_path / "x.npz").exists()
 
 
 def test_expert_trains_on_the_recorded_env_config(tmp_path):

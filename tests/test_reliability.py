@@ -369,6 +369,25 @@ def test_signals_and_kill9_lose_nothing_and_resume_exactly(base_run, compile_cac
     _same_rows(_rows(d), _rows(ref))
 
 
+def test_a_signal_during_the_first_compile_stops_at_once(tmp_path):
+    """Before the first chunk there is nothing new to save: SIGTERM ends the run within seconds
+    (not after the compile, a chunk and an evaluation), says so, and leaves no metrics row."""
+    d = tmp_path / "early"
+    log = tmp_path / "early.log"
+    p = _spawn(BASE + ["total_steps=100000000", f"logging.run_dir={d}"], tmp_path / "cache", log)
+    deadline = time.monotonic() + 120
+    while "compiling the training chunk" not in log.read_text():
+        assert p.poll() is None and time.monotonic() < deadline, log.read_text()
+        time.sleep(0.01)
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGTERM)
+    assert _finish(p, log, timeout=30) == 128 + signal.SIGTERM, log.read_text()
+    assert time.monotonic() - t0 < 10
+    text = log.read_text()
+    assert f"signal {int(signal.SIGTERM)} before the first chunk finished: stopping now" in text
+    assert _complete_rows(d) == 0
+
+
 def test_ctrl_c_through_a_closed_pipe_still_shuts_down_gracefully(
     base_run, compile_cache, tmp_path
 ):

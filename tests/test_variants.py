@@ -85,7 +85,7 @@ def test_bad_variants_and_seeds_are_refused(change, match):
 
 def test_the_attribution_group_composes_into_named_variants():
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose("config", overrides=["variant=attribution", "seeds=[0,1,200]"])
+        cfg = compose("config", overrides=["variant=attribution", "seed_list=[0,1,200]"])
     tc = to_train_config(cfg)
     tc.validate()
     names = [n for n, _ in tc.variants]
@@ -207,7 +207,7 @@ def test_attribution_report_chooses_on_the_tuning_seeds_only(reach_demos, tmp_pa
                                          "term": "unclipped", "coef": 0.3}}}  # fmt: skip
     overrides = ["env=probe_reach", "preset=tiny", "logging.progress=false",
                  "logging.tensorboard=false", "compilation_cache_dir=null", "total_steps=128",
-                 "epochs_per_chunk=2", "num_eval_envs=2", "seeds=[0,1,200,201]", "lfd.ratio=0.5",
+                 "epochs_per_chunk=2", "num_eval_envs=2", "seed_list=[0,1,200,201]", "lfd.ratio=0.5",
                  f"lfd.demos={path}", f"logging.run_dir={run_dir}"]  # fmt: skip
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         cfg = compose("config", overrides=overrides)

@@ -34,7 +34,7 @@ elif [ -n "${RESUME:-}" ]; then
   rm -rf $R; cp -r $RESUME $R
   args="resume=$R total_steps=$STEPS"
 else
-  args="env=$ENV_NAME variant=attribution seeds=$SEEDS total_steps=$STEPS
+  args="env=$ENV_NAME variant=attribution seed_list=$SEEDS total_steps=$STEPS
     epochs_per_chunk=10 lfd.demos=$DEMOS $SOLVER logging.progress=false logging.tensorboard=false
     logging.keep_checkpoints=1 logging.plot=false logging.run_dir=$R ${EXTRA:-}"
 fi

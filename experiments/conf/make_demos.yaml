@@ -8,6 +8,11 @@ out: null              # dataset file; null -> demos/<env>/expert.npz
 seed: 0                # seed of expert training and of the recorded episodes
 max_parallel: 100      # envs rolled out at once while recording
 overwrite: false       # replace an existing dataset (out) or train over an existing expert dir
+mix:                   # demonstrations that are not all good (recorded in the file's header)
+  share: 0.0           # share of the episodes from the bad policy, in [0, 1) (0: all expert)
+  policy: noise        # noise: the expert's action + Gaussian noise (sigma noise_std), clipped |
+                       # random: uniform actions in [-1, 1]
+  noise_std: 1.0       # the noise's sigma (policy=noise)
 expert:
   algo: ppo            # ppo: our trainer, `massive` preset | sac: Brax's SAC on our MJX env |
                        # scripted: the env's hand-written expert (jaka), no training

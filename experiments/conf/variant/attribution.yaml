@@ -3,7 +3,7 @@
 # one vmapped program. Each is a composition of selection (lfd.selection, lfd.threshold) x
 # weight (lfd.advantage) x form (lfd.term), on top of lfd=default (ratio 0.4 when guided).
 # Candidates marked "tuning" are chosen on seeds 0-4 only and reported on the fresh seeds.
-#   python -m experiments.run env=hopper variant=attribution 'seeds=[0,1,2,3,4,200,...]'
+#   python -m experiments.run env=hopper variant=attribution 'seed_list=[0,1,2,3,4,200,...]'
 variants:
   ppo: {lfd: {ratio: 0.0}}                                   # PPO, Table 2
   ppo_kl03: {lfd: {ratio: 0.0}, ppo: {target_kl: 0.03}}      # PPO tuning
