@@ -49,6 +49,19 @@ QUESTIONS = (
     ("eq. 5 as written (lfd=paper) over tuned PPO", "paper", "ppo_tuned"),
     ("tuned PPO over PPO at Table 2", "ppo_tuned", "ppo"),
 )  # fmt: skip
+# with --reference (a second grid, e.g. the same variants on expert demonstrations): its variants
+# enter as <name>@ref, and the tuned choices come from it
+REFERENCE_QUESTIONS = (
+    ("a binding filter (H = 0.9) over selection none", "kmeans_h09", "none"),
+    ("a binding filter (H = 0.5) over selection none", "kmeans_h05", "none"),
+    ("the advantage filter (td_positive) over the constant weight", "none_tdpos", "none"),
+    ("selection none over tuned PPO", "none", "ppo_tuned@ref"),
+    ("K-means H = 0.5 over tuned PPO", "kmeans_h05", "ppo_tuned@ref"),
+    ("td_positive over tuned PPO", "none_tdpos", "ppo_tuned@ref"),
+    ("selection none: these demonstrations over the reference's", "none", "none@ref"),
+    ("K-means H = 0.5: these over the reference's", "kmeans_h05", "kmeans_h05@ref"),
+    ("td_positive: these over the reference's", "none_tdpos", "none_tdpos@ref"),
+)  # fmt: skip
 SCORES = {  # score name -> (metric, kind)
     "train AUC": ("train", "auc"),
     "train final": ("train", "final"),
@@ -125,22 +138,43 @@ def _fmt(t: tuple[float, float, float], nd: int = 0) -> str:
     return f"{t[0]:.{nd}f} [{t[1]:.{nd}f}, {t[2]:.{nd}f}]"
 
 
-def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bool) -> str:
+def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bool,
+            reference: str | None = None, name: str | None = None) -> str:  # fmt: skip
     runs = [r for d in rep.find_run_dirs([path]) for r in rep.load_runs(d)]
     env = runs[0].config["env.name"]
     variants = by_variant(runs)
     tune = parse_seeds(tune_text)
-    chosen, tuning_rows = choose(variants, tune)
-    for alias, name in chosen.items():
-        variants[alias] = variants[name]
-    test = {k: [r for r in v if r.seed not in tune] for k, v in variants.items()}
+    questions = QUESTIONS
+    if reference is None:
+        chosen, tuning_rows = choose(variants, tune)
+        for alias, v in chosen.items():
+            variants[alias] = variants[v]
+    else:
+        ref_runs = [r for d in rep.find_run_dirs([reference]) for r in rep.load_runs(d)]
+        if ref_runs[0].config["env.name"] != env:
+            raise rep.ReportError(f"{reference} is {ref_runs[0].config['env.name']}, not {env}")
+        ref = by_variant(ref_runs)
+        ref_chosen, tuning_rows = choose(ref, tune)
+        # the reference's variants less its tuning candidates that were not chosen
+        keep = {k for k in ref if not k.startswith(("ppo", "bcaux_loss"))} | set(ref_chosen.values())
+        variants.update({f"{k}@ref": ref[k] for k in ref if k in keep})
+        chosen = {f"{a}@ref": f"{v}@ref" for a, v in ref_chosen.items()}
+        for alias, v in chosen.items():
+            variants[alias] = variants[v]
+        questions = REFERENCE_QUESTIONS
+    stem = name or env
+    # every run over the steps all of them reached (a grid still training is compared so far)
+    common = min(int(r.steps[-1]) for v in variants.values() for r in v)
+    test = {k: [rep._truncate(r, common) for r in v if r.seed not in tune]
+            for k, v in variants.items()}  # fmt: skip
     seeds = sorted({r.seed for v in test.values() for r in v})
     if not seeds:
         raise rep.ReportError(f"no run outside the tuning seeds {sorted(tune)}")
     score = {s: {k: np.array([[run_score(r, *m)] for r in v]) for k, v in test.items()}
              for s, m in SCORES.items()}  # fmt: skip
     iqms = {s: stats.iqm(score[s], reps, seed) for s in SCORES}
-    base = chosen.get("ppo_tuned", "ppo")
+    base = chosen.get("ppo_tuned@ref" if reference else "ppo_tuned", "ppo")
+    base = base if base in test else next(iter(test))
     poi = stats.probability_of_improvement(
         {k: (score["train AUC"][k], score["train AUC"][base]) for k in test}, reps, seed
     )
@@ -152,6 +186,7 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
                for c in rep.compare(curves, min(reps, 2000), seed)}  # fmt: skip
     outp = Path(out)
     outp.mkdir(parents=True, exist_ok=True)
+    base_alias, bc_alias = (f"{a}@ref" if reference else a for a in ("ppo_tuned", "bcaux_loss_tuned"))
     header = ["variant", "parts", "seeds", "train AUC (IQM)", "train final (IQM)",
               "eval AUC (IQM)", "eval final (IQM)", f"steps to 50 % / {base}'s",
               f"P(> {base}) on train AUC", "selected fraction", "KL-stop rate"]  # fmt: skip
@@ -161,8 +196,8 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
         sel = np.nanmean([np.nanmean(r.columns.get("lfd/selected_frac", [np.nan])) for r in test[k]])
         kl = np.nanmean([np.nanmean(r.columns["train/kl_stopped"]) for r in test[k]])
         r50 = ratio50.get(k)
-        tag = " (PPO tuned)" if k == chosen.get("ppo_tuned") else (
-            " (in-loss BC tuned)" if k == chosen.get("bcaux_loss_tuned") else "")  # fmt: skip
+        tag = " (PPO tuned)" if k == chosen.get(base_alias) else (
+            " (in-loss BC tuned)" if k == chosen.get(bc_alias) else "")  # fmt: skip
         cells = [k + tag, _parts(r0), len(test[k])] + [_fmt(iqms[s][k]) for s in SCORES] + [
             "1 (baseline)" if k == base else
             (f"{r50[0]:.2f} [{r50[1]:.2f}, {r50[2]:.2f}]" if r50 else "n/a"),
@@ -171,36 +206,38 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
         ]  # fmt: skip
         rows.append(cells)
         md.append("| " + " | ".join(str(c) for c in cells) + " |")
-    rep._csv(outp / f"{env}_table.csv", header, rows)
+    rep._csv(outp / f"{stem}_table.csv", header, rows)
     # the questions: P(X > Y) per score, and the paired share of seeds where X beats Y
     qhead = ["question", "X", "Y"] + [f"P(X > Y), {s}" for s in ("train AUC", "eval AUC",
                                                                "eval final")] + ["seeds X > Y (train AUC)"]  # fmt: skip
     qrows, qmd = [], []
-    for text, x, y in QUESTIONS:
+    for text, x, y in questions:
         if x not in test or y not in test:
             continue
-        cells = [text, chosen.get(x, x) if x in chosen else x, chosen.get(y, y) if y in chosen else y]
+        cells = [text, chosen.get(x, x), chosen.get(y, y)]
         for s in ("train AUC", "eval AUC", "eval final"):
             p = stats.probability_of_improvement({"q": (score[s][x], score[s][y])}, reps, seed)["q"]
             cells.append(_fmt(p, 2))
         sx = {r.seed: run_score(r, "train", "auc") for r in test[x]}
         sy = {r.seed: run_score(r, "train", "auc") for r in test[y]}
-        common = sorted(set(sx) & set(sy))
-        cells.append(f"{sum(sx[s] > sy[s] for s in common)} of {len(common)}")
+        paired = sorted(set(sx) & set(sy))
+        cells.append(f"{sum(sx[s] > sy[s] for s in paired)} of {len(paired)}")
         qrows.append(cells)
         qmd.append("| " + " | ".join(str(c) for c in cells) + " |")
-    rep._csv(outp / f"{env}_questions.csv", qhead, qrows)
-    rep._csv(outp / f"{env}_tuning.csv",
+    rep._csv(outp / f"{stem}_questions.csv", qhead, qrows)
+    rep._csv(outp / f"{stem}_tuning.csv",
              ["choice", "candidate", "tuning seeds", "train AUC (mean)", "KL-stop rate",
               "meets the KL criterion", "chosen"], tuning_rows)  # fmt: skip
     lines = [
-        f"# {env}: which part earns the gain",
+        f"# {stem}: which part earns the gain",
         "",
         f"Reporting seeds {seeds[0]}–{seeds[-1]} ({len(seeds)}); settings chosen on seeds "
-        f"{tune_text} only (`{env}_tuning.csv`): PPO tuned = `{chosen.get('ppo_tuned')}`, "
-        f"in-loss BC tuned = `{chosen.get('bcaux_loss_tuned')}`. IQM over seeds with 95 % "
+        f"{tune_text} only (`{stem}_tuning.csv`): PPO tuned = `{chosen.get(base_alias)}`, "
+        f"in-loss BC tuned = `{chosen.get(bc_alias)}`"
+        + (f"; `@ref`: {reference}" if reference else "") + ". IQM over seeds with 95 % "
         "stratified-bootstrap intervals; P(X > Y): the probability that a run of X beats one "
-        "of Y (rliable). AUC: the mean return over the run; final: its last 10 %.",
+        f"of Y (rliable). AUC: the mean return over the run's first {common:,} env steps (every "
+        "run's); final: its last 10 % of them.",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),
@@ -211,14 +248,15 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
         *qmd,
         "",
     ]
-    (outp / f"{env}_table.md").write_text("\n".join(lines))
+    (outp / f"{stem}_table.md").write_text("\n".join(lines))
     if plots:
-        _plot(outp, env, test, chosen, base, poi)
+        _plot(outp, stem, test, chosen, base, poi)
     return "\n".join(lines)
 
 
-CURVES = ("ppo", "ppo_tuned", "kmeans_h1", "none", "kmeans_h05", "none_tdpos", "bcaux_sep",
-          "bcaux_loss_tuned", "paper")  # fmt: skip
+CURVES = ("ppo", "ppo_tuned", "kmeans_h1", "none", "kmeans_h09", "kmeans_h05", "none_tdpos",
+          "bcaux_sep", "bcaux_loss_tuned", "paper", "ppo_tuned@ref", "none@ref",
+          "kmeans_h05@ref", "none_tdpos@ref")  # fmt: skip
 
 
 def _plot(out: Path, env: str, test: dict, chosen: dict, base: str, poi: dict) -> None:
@@ -269,10 +307,15 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--tune-seeds", default="0-4", help="seeds the choices are made on (0-4)")
     p.add_argument("--resamples", type=int, default=5000, help="bootstrap resamples")
     p.add_argument("--seed", type=int, default=0, help="bootstrap random seed")
+    p.add_argument("--reference", default=None,
+                   help="a second grid (e.g. the same variants on expert demonstrations): its "
+                   "variants enter as <name>@ref and the tuned choices come from it")  # fmt: skip
+    p.add_argument("--name", default=None, help="file-name stem of the outputs (default: the env)")
     p.add_argument("--no-plots", action="store_true")
     a = p.parse_args(argv)
     try:
-        print(analyse(a.path, a.out, a.tune_seeds, a.resamples, a.seed, not a.no_plots))
+        print(analyse(a.path, a.out, a.tune_seeds, a.resamples, a.seed, not a.no_plots,
+                      a.reference, a.name))  # fmt: skip
     except (rep.ReportError, stats.StatsUnavailable) as e:
         print(f"error: {e}", file=sys.stderr)
         raise SystemExit(2) from None
