@@ -483,7 +483,8 @@ class TrainConfig:
             return
         bad = [s for s in self.seed_list if not _TYPES["int"][0](s) or s < 0]
         if bad:
-            raise ConfigError(f"seeds must be integers >= 0, got {bad[0]!r} in {list(self.seed_list)}")
+            seeds = list(self.seed_list)
+            raise ConfigError(f"seeds must be integers >= 0, got {bad[0]!r} in {seeds}")
         _check(
             len(set(self.seed_list)) == len(self.seed_list),
             f"seeds must differ, got {list(self.seed_list)}",

@@ -23,7 +23,6 @@ which X beats Y (runs of one seed share their initial networks and env draws: pa
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import sys
 from pathlib import Path
@@ -43,7 +42,8 @@ QUESTIONS = (
     ("the adaptive weight over the constant weight", "none_adaptive", "none"),
     ("bc_aux's decayed weight over the constant weight (both separate)", "bcaux_sep", "none"),
     ("DAPG's weight over the constant weight (both separate)", "dapg_sep", "none"),
-    ("the separate form over the in-loss form (bc_aux, each tuned)", "bcaux_sep", "bcaux_loss_tuned"),
+    ("the separate form over the in-loss form (bc_aux, each tuned)", "bcaux_sep",
+     "bcaux_loss_tuned"),
     ("guidance (selection none, separate) over tuned PPO", "none", "ppo_tuned"),
     ("calibrated DemoPPO (K-means H = 1.0) over tuned PPO", "kmeans_h1", "ppo_tuned"),
     ("eq. 5 as written (lfd=paper) over tuned PPO", "paper", "ppo_tuned"),
@@ -71,7 +71,7 @@ SCORES = {  # score name -> (metric, kind)
 
 
 def parse_seeds(text: str) -> set[int]:
-    """"0-4" or "0,1,2" -> {0, 1, 2, ...}."""
+    """ "0-4" or "0,1,2" -> {0, 1, 2, ...}."""
     out = set()
     for part in text.split(","):
         lo, _, hi = part.partition("-")
@@ -156,7 +156,9 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
         ref = by_variant(ref_runs)
         ref_chosen, tuning_rows = choose(ref, tune)
         # the reference's variants less its tuning candidates that were not chosen
-        keep = {k for k in ref if not k.startswith(("ppo", "bcaux_loss"))} | set(ref_chosen.values())
+        keep = {k for k in ref if not k.startswith(("ppo", "bcaux_loss"))} | set(
+            ref_chosen.values()
+        )
         variants.update({f"{k}@ref": ref[k] for k in ref if k in keep})
         chosen = {f"{a}@ref": f"{v}@ref" for a, v in ref_chosen.items()}
         for alias, v in chosen.items():
@@ -186,14 +188,18 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
                for c in rep.compare(curves, min(reps, 2000), seed)}  # fmt: skip
     outp = Path(out)
     outp.mkdir(parents=True, exist_ok=True)
-    base_alias, bc_alias = (f"{a}@ref" if reference else a for a in ("ppo_tuned", "bcaux_loss_tuned"))
+    base_alias, bc_alias = (
+        f"{a}@ref" if reference else a for a in ("ppo_tuned", "bcaux_loss_tuned")
+    )
     header = ["variant", "parts", "seeds", "train AUC (IQM)", "train final (IQM)",
               "eval AUC (IQM)", "eval final (IQM)", f"steps to 50 % / {base}'s",
               f"P(> {base}) on train AUC", "selected fraction", "KL-stop rate"]  # fmt: skip
     rows, md = [], []
     for k in [v for v in test if v not in chosen]:
         r0 = test[k][0]
-        sel = np.nanmean([np.nanmean(r.columns.get("lfd/selected_frac", [np.nan])) for r in test[k]])
+        sel = np.nanmean(
+            [np.nanmean(r.columns.get("lfd/selected_frac", [np.nan])) for r in test[k]]
+        )
         kl = np.nanmean([np.nanmean(r.columns["train/kl_stopped"]) for r in test[k]])
         r50 = ratio50.get(k)
         tag = " (PPO tuned)" if k == chosen.get(base_alias) else (
@@ -208,14 +214,15 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
         md.append("| " + " | ".join(str(c) for c in cells) + " |")
     rep._csv(outp / f"{stem}_table.csv", header, rows)
     # the questions: P(X > Y) per score, and the paired share of seeds where X beats Y
-    qhead = ["question", "X", "Y"] + [f"P(X > Y), {s}" for s in ("train AUC", "eval AUC",
-                                                               "eval final")] + ["seeds X > Y (train AUC)"]  # fmt: skip
+    compared = ("train AUC", "eval AUC", "eval final")
+    qhead = ["question", "X", "Y", *(f"P(X > Y), {s}" for s in compared),
+             "seeds X > Y (train AUC)"]  # fmt: skip
     qrows, qmd = [], []
     for text, x, y in questions:
         if x not in test or y not in test:
             continue
         cells = [text, chosen.get(x, x), chosen.get(y, y)]
-        for s in ("train AUC", "eval AUC", "eval final"):
+        for s in compared:
             p = stats.probability_of_improvement({"q": (score[s][x], score[s][y])}, reps, seed)["q"]
             cells.append(_fmt(p, 2))
         sx = {r.seed: run_score(r, "train", "auc") for r in test[x]}
@@ -234,7 +241,8 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
         f"Reporting seeds {seeds[0]}–{seeds[-1]} ({len(seeds)}); settings chosen on seeds "
         f"{tune_text} only (`{stem}_tuning.csv`): PPO tuned = `{chosen.get(base_alias)}`, "
         f"in-loss BC tuned = `{chosen.get(bc_alias)}`"
-        + (f"; `@ref`: {reference}" if reference else "") + ". IQM over seeds with 95 % "
+        + (f"; `@ref`: {reference}" if reference else "")
+        + ". IQM over seeds with 95 % "
         "stratified-bootstrap intervals; P(X > Y): the probability that a run of X beats one "
         f"of Y (rliable). AUC: the mean return over the run's first {common:,} env steps (every "
         "run's); final: its last 10 % of them.",

@@ -36,12 +36,14 @@ class RunLogger:
         tensorboard: bool = True,
         resume_epoch: int | None = None,
         values: list[dict] | None = None,
+        method: str = "DemoPPO",
     ):
         """``values``: each run's other swept settings ({"lfd.coef": 0.1}), one CSV column each."""
         self.run_dir = Path(run_dir)
         self.csv_path = self.run_dir / "metrics.csv"
         self.seeds, self.ratios, self.steps_per_epoch = seeds, ratios, steps_per_epoch
         self.values = values or [{} for _ in seeds]
+        self.method = method  # the guided runs' name (guidance.label(lfd.method))
         self.fixed = BASE_COLUMNS + list(self.values[0])  # columns that are not metrics
         self.columns: list[str] | None = None
         self.rows: list[dict] = []
@@ -122,7 +124,7 @@ class RunLogger:
             return str(vals["variant"])
         if ratio == 0:
             vals = {k: v for k, v in vals.items() if not k.startswith("lfd.")}
-        name = "PPO" if ratio == 0 else f"DemoPPO ratio {ratio:g}"
+        name = "PPO" if ratio == 0 else f"{self.method} ratio {ratio:g}"
         return name + "".join(f" {k.split('.', 1)[1]}={v}" for k, v in vals.items())
 
     def plot(self, path: Path | None = None, title: str = "") -> Path | None:
@@ -152,7 +154,8 @@ class RunLogger:
                 if len(runs) > 1:
                     band = (np.array([y.min() for y in ys]), np.array([y.max() for y in ys]))
                 mean = np.array([y.mean() for y in ys])
-                lines.append(Curve(x, mean, f"{label} ({len(runs)} seeds)", band, f"C{i}"))
+                seeds = f"{len(runs)} seed{'s' if len(runs) > 1 else ''}"
+                lines.append(Curve(x, mean, f"{label} ({seeds})", band, f"C{i}"))
             panels.append((name, lines))
         return plot_curves(
             path or self.run_dir / "learning_curve.png",

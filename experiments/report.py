@@ -36,6 +36,7 @@ import numpy as np
 import yaml
 
 from demoppo_jax.config import LfDConfig, flatten
+from demoppo_jax.guidance import label as method_label
 
 LEVELS = (85, 70, 50, 20)
 # The paper's Table 1: DemoPPO's / PPO's env steps to reach x % of PPO's maximum reward.
@@ -95,9 +96,6 @@ FREE_KEYS = (
 EVAL_KEYS = ("epochs_per_chunk", "num_eval_envs")  # must match when --metric eval
 # LfD settings that name a DemoPPO method in labels when they differ between methods
 LFD_LABEL_SKIP = ("ratio", "method")
-# lfd.method -> the name a method's rows and curves carry
-METHOD_NAMES = {"kmeans": "DemoPPO", "bc_init": "BC init + PPO", "dapg": "DAPG",
-                "bc_aux": "PPO + BC"}  # fmt: skip
 DIAGNOSTICS = {
     "lfd/selected_frac": "selected fraction",
     "lfd/loss_share": "D_p loss share",
@@ -232,7 +230,8 @@ def load_runs(run_dir: Path) -> list[Run]:
             for c in header
             if c not in need and c not in swept
         }
-        values = {k: yaml.safe_load(rr[0][2][k]) for k in swept if k not in ("lfd.ratio", "variant")}
+        text = ("lfd.ratio", "variant")
+        values = {k: yaml.safe_load(rr[0][2][k]) for k in swept if k not in text}
         if "variant" in swept:
             values["variant"] = rr[0][2]["variant"]
         runs.append(
@@ -309,7 +308,7 @@ def _label(groups: dict[str, list[Method]]) -> None:
             continue
         s = dict(m.key[2])
         extra = "".join(f", {k}={json.loads(s[k])}" for k in differ if k in s)
-        name = METHOD_NAMES[json.loads(s.get("method", '"kmeans"'))]
+        name = method_label(json.loads(s.get("method", '"kmeans"')))
         m.label = f"{name} (ratio {m.ratio:g}{extra})"
 
 
@@ -1032,7 +1031,7 @@ def plot(out: Path, curves: dict, comps: list[Comparison], opts) -> list[Path]:
     def draw(ax, cv):
         for i, (m, v) in enumerate(zip(cv.methods, cv.values)):
             lo, hi = band(v)
-            label = textwrap.fill(f"{m.label} ({len(v)} seeds)", 60)
+            label = textwrap.fill(f"{m.label} ({len(v)} seed{'s' if len(v) > 1 else ''})", 60)
             ax.plot(cv.steps, v.mean(0), color=f"C{i}", lw=1.4, label=label)
             ax.fill_between(cv.steps, lo, hi, color=f"C{i}", alpha=0.2, lw=0)
             stop = m.stop_epoch

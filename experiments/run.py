@@ -356,9 +356,11 @@ class RunSession:
              **{k: v for k, v in config.run_values(r).items() if k != "lfd.ratio"}}
             for r in runs
         ]  # fmt: skip
+        from demoppo_jax.guidance import label
+
         self.logger = RunLogger(
             self.run_dir, seeds, ratios, config.steps_per_epoch, cfg.logging.tensorboard,
-            self.resume_epoch, values,
+            self.resume_epoch, values, label(config.lfd.method),
         )  # fmt: skip
         self.saver = ckpt.Checkpointer(self.run_dir, keep=cfg.logging.keep_checkpoints)
         self.n_chunks = config.num_epochs // config.chunk_epochs

@@ -196,5 +196,7 @@ def _seeds(seeds: int, seed_list: list[int]) -> int:
     from demoppo_jax.config import ConfigError
 
     if seed_list and seeds not in (_TRAIN["seeds"], len(seed_list)):
-        raise ConfigError(f"seeds={seeds} but seed_list has {len(seed_list)} seeds: give one of them")
+        raise ConfigError(
+            f"seeds={seeds} but seed_list has {len(seed_list)} seeds: give one of them"
+        )
     return len(seed_list) or seeds

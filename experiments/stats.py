@@ -31,7 +31,9 @@ def _rliable():
         import arch.bootstrap as ab
         from rliable import library, metrics
     except ImportError as e:
-        raise StatsUnavailable(f"rliable is not installed ({e}); install it with: {INSTALL}") from None
+        raise StatsUnavailable(
+            f"rliable is not installed ({e}); install it with: {INSTALL}"
+        ) from None
     for base in (ab.IIDBootstrap, ab.IndependentSamplesBootstrap):
         if "random_state" in inspect.signature(base.__init__).parameters:
             continue

@@ -207,7 +207,8 @@ def test_attribution_report_chooses_on_the_tuning_seeds_only(reach_demos, tmp_pa
                                          "term": "unclipped", "coef": 0.3}}}  # fmt: skip
     overrides = ["env=probe_reach", "preset=tiny", "logging.progress=false",
                  "logging.tensorboard=false", "compilation_cache_dir=null", "total_steps=128",
-                 "epochs_per_chunk=2", "num_eval_envs=2", "seed_list=[0,1,200,201]", "lfd.ratio=0.5",
+                 "epochs_per_chunk=2", "num_eval_envs=2", "seed_list=[0,1,200,201]",
+                 "lfd.ratio=0.5",
                  f"lfd.demos={path}", f"logging.run_dir={run_dir}"]  # fmt: skip
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         cfg = compose("config", overrides=overrides)
@@ -224,3 +225,31 @@ def test_attribution_report_chooses_on_the_tuning_seeds_only(reach_demos, tmp_pa
     assert [r.split(",")[0].split(" (")[0] for r in rows] == ["ppo", "ppo_b", "none",
                                                               "bcaux_loss_a"]  # fmt: skip
     assert all(",2," in r for r in rows)  # two reporting seeds each
+
+
+def test_method_names_come_from_the_registry(tmp_path):
+    """Tables, curves and the run log name a method by its class's label; an unregistered method
+    keeps its own name (no KeyError); a single seed is "1 seed"."""
+    from demoppo_jax.experiments.logger import RunLogger
+
+    assert [guidance.label(m) for m in ("kmeans", "dapg", "bc_aux", "bc_init", "mine")] == [
+        "DemoPPO", "DAPG", "PPO + BC", "BC init + PPO", "mine"]  # fmt: skip
+    log = RunLogger(tmp_path, [0, 0], [0.0, 0.4], 8, tensorboard=False, method="DAPG")
+    assert [log.method_of(r) for r in (0, 1)] == ["PPO", "DAPG ratio 0.4"]
+    log.rows = [{"epoch": 1, "env_steps": 8, "run": r, "train/episode_return": 1.0 + r}
+                for r in (0, 1)]  # fmt: skip
+    labels = []
+    import demoppo_jax.experiments.logger as logger_mod
+
+    real = logger_mod.plot_curves
+
+    def spy(path, panels, *a, **k):
+        labels.extend(c.label for _, lines in panels for c in lines)
+        return real(path, panels, *a, **k)
+
+    logger_mod.plot_curves = spy
+    try:
+        log.plot(tmp_path / "c.png")
+    finally:
+        logger_mod.plot_curves = real
+    assert labels == ["PPO (1 seed)", "DAPG ratio 0.4 (1 seed)"]

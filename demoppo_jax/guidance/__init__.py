@@ -11,9 +11,14 @@ METHODS: dict[str, type[Guidance]] = {
 }  # fmt: skip
 
 
+def label(method: str) -> str:
+    """How tables, curves and the run log name ``lfd.method`` (its name when unregistered)."""
+    return METHODS[method].label if method in METHODS else method
+
+
 def make(cfg, networks, capacity: int) -> Guidance:
     """The ``lfd.method`` of ``cfg`` (an ``LfDConfig``)."""
     return METHODS[cfg.method](cfg, networks, capacity)
 
 
-__all__ = ["METHODS", "AuxBatch", "DemoFrames", "EpochContext", "Guidance", "make"]
+__all__ = ["METHODS", "label", "AuxBatch", "DemoFrames", "EpochContext", "Guidance", "make"]

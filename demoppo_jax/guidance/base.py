@@ -199,6 +199,7 @@ class Guidance:
     the first epoch. Every array shape is static; swept settings arrive traced in ``hparams``."""
 
     name: ClassVar[str]
+    label: ClassVar[str]  # the method's name in tables, curves and the run log
     uses_batch: ClassVar[bool] = True  # False: no aux rows in any epoch (plain PPO after init)
 
     def __init__(self, cfg: LfDConfig, networks, capacity: int):

@@ -54,6 +54,7 @@ class BCInit(Guidance):
     """``lfd.method=bc_init``: behaviour-cloning pre-training, then plain PPO (no aux rows)."""
 
     name = "bc_init"
+    label = "BC init + PPO"
     uses_batch = False
 
     def pretrains(self) -> bool:
@@ -65,6 +66,7 @@ class BCAux(Guidance):
     log-likelihood of ``ratio * |E|`` uniformly drawn demo frames (no selection)."""
 
     name = "bc_aux"
+    label = "PPO + BC"
 
     def batch(self, ctx: EpochContext):
         w = knob(self.cfg, ctx.hparams, "lfd.decay") ** ctx.epoch.astype(jnp.float32)

@@ -23,6 +23,7 @@ class DAPG(Guidance):
     """``lfd.method=dapg``."""
 
     name = "dapg"
+    label = "DAPG"  # how tables, curves and the logger name its runs
 
     def batch(self, ctx: EpochContext):
         cfg, hp, n = self.cfg, ctx.hparams, ctx.e_obs.shape[0]

@@ -203,7 +203,8 @@ def frame_weights(cfg, net, ctx: EpochContext, d: DemoFrames, n_sel: jax.Array) 
     td_positive: max(td, 0); constant: c; decayed: c decay^k (bc_aux's); dapg: lambda0
     lambda1^k (x E's largest advantage when dapg_weight=paper) x |D_p| / |E|, so that the mean
     over D_p is DAPG's sum over D per E frame; adaptive: c min(1, z^2), z^2 the held-out frames'
-    mismatch (``holdout_mismatch``): the term fades as the policy reproduces them. c = advantage_constant, k the epoch.
+    mismatch (``holdout_mismatch``): the term fades as the policy reproduces them.
+    c = advantage_constant, k the epoch.
     """
     hp, cap = ctx.hparams, d.obs.shape[0]
     mode, c = knob(cfg, hp, "lfd.advantage"), knob(cfg, hp, "lfd.advantage_constant")
@@ -235,6 +236,7 @@ class KMeansGuidance(Guidance):
     weighted by ``frame_weights``."""
 
     name = "kmeans"
+    label = "DemoPPO"  # how tables, curves and the logger name its runs
 
     def batch(self, ctx: EpochContext):
         """D_p of one epoch: the sampled frames, the selection's mask, their weights."""

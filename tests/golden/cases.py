@@ -14,7 +14,8 @@ CONF = str((Path(run_cli.__file__).parent / "conf").absolute())
 BASE = ["env=hopper", "preset=tiny", "logging.progress=false", "logging.tensorboard=false",
         "logging.plot=false", "compilation_cache_dir=null", "epochs_per_chunk=1",
         "num_eval_envs=1", "env.episode_length=16", "total_steps=96",
-        "ppo.unroll_length=16", "lfd.kmeans_max_points=32", "lfd.bc_steps=5", "lfd.bc_batch=8"]  # fmt: skip
+        "ppo.unroll_length=16", "lfd.kmeans_max_points=32", "lfd.bc_steps=5",
+        "lfd.bc_batch=8"]  # fmt: skip
 CASES = {
     "ppo": ["lfd.ratio=0"],
     "calibrated": ["lfd.ratio=0.4"],
