@@ -300,12 +300,8 @@ class LfDConfig:
             0.0 < self.action_limit <= 1.0,
             f"lfd.action_limit must be in (0, 1], got {self.action_limit!r}",
         )
-        from demoppo_jax.guidance import METHODS
-
-        _check(
-            self.method in METHODS,
-            f"lfd.method must be one of {', '.join(METHODS)}; got {self.method!r}",
-        )
+        # lfd.method is checked against the registry by guidance.validate (config.py imports
+        # nothing from guidance/: the registry imports this module)
         for name in ("bc_steps", "bc_batch"):
             v = getattr(self, name)
             _check(v >= 1, f"lfd.{name} must be an integer >= 1, got {v!r}")

@@ -702,6 +702,7 @@ def make_train(config: TrainConfig, demos: DemoFrames | None = None, env=None) -
       env: optional pre-built batched env (defaults to ``make_env(config)``).
     """
     config.validate()
+    guidance.validate(config)
     env = env or make_env(config)
     networks = make_networks(env.observation_size, env.action_size, config.ppo)
     max_ratio = max(config.ratios)

@@ -215,13 +215,14 @@ class RunSession:
 
     def build_config(self) -> None:
         """The validated TrainConfig and its env."""
-        from demoppo_jax import envs
+        from demoppo_jax import envs, guidance
         from demoppo_jax.config import ConfigError
         from demoppo_jax.train import make_env
 
         try:
             self.config = schema.to_train_config(self.cfg)
             self.config.validate()
+            guidance.validate(self.config)
             if self.config.env not in envs.names():
                 raise UserError(
                     f"unknown env {self.config.env!r}; valid names: {', '.join(envs.names())}"

@@ -103,7 +103,9 @@ def test_bc_pretraining_lowers_the_bc_loss(tiny):
 def test_unknown_method_fails_before_compile_with_the_list():
     listed = "lfd.method must be one of kmeans, bc_init, dapg, bc_aux; got 'dapgg'"
     with pytest.raises(ConfigError, match=listed):
-        TrainConfig(lfd=LfDConfig(ratio=0.2, method="dapgg")).validate()
+        guidance.validate(TrainConfig(lfd=LfDConfig(ratio=0.2, method="dapgg")))
+    with pytest.raises(ConfigError, match=listed):
+        make_train(TrainConfig(lfd=LfDConfig(ratio=0.2, method="dapgg")))
     assert tuple(guidance.METHODS) == ("kmeans", "bc_init", "dapg", "bc_aux")
 
 

@@ -253,3 +253,16 @@ def test_method_names_come_from_the_registry(tmp_path):
     finally:
         logger_mod.plot_curves = real
     assert labels == ["PPO (1 seed)", "DAPG ratio 0.4 (1 seed)"]
+
+
+def test_config_imports_nothing_from_guidance():
+    """One direction only: guidance/ reads the config; the config names no method (the
+    registry, guidance.validate, checks lfd.method)."""
+    import ast
+
+    import demoppo_jax.config as config_mod
+
+    tree = ast.parse(Path(config_mod.__file__).read_text())
+    imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert not [m for m in imported if m.startswith("demoppo_jax")], imported

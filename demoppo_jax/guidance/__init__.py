@@ -11,6 +11,16 @@ METHODS: dict[str, type[Guidance]] = {
 }  # fmt: skip
 
 
+def validate(config) -> None:
+    """A ``TrainConfig``'s guidance settings against the registry: ``ConfigError`` naming the bad
+    value and the registered methods (``make_train`` and the CLI call it before compiling)."""
+    from demoppo_jax.config import ConfigError
+
+    method = config.lfd.method
+    if method not in METHODS:
+        raise ConfigError(f"lfd.method must be one of {', '.join(METHODS)}; got {method!r}")
+
+
 def label(method: str) -> str:
     """How tables, curves and the run log name ``lfd.method`` (its name when unregistered)."""
     return METHODS[method].label if method in METHODS else method
@@ -21,4 +31,5 @@ def make(cfg, networks, capacity: int) -> Guidance:
     return METHODS[cfg.method](cfg, networks, capacity)
 
 
-__all__ = ["METHODS", "label", "AuxBatch", "DemoFrames", "EpochContext", "Guidance", "make"]
+__all__ = ["METHODS", "AuxBatch", "DemoFrames", "EpochContext", "Guidance", "label", "make",
+           "validate"]
