@@ -1,6 +1,7 @@
-"""demoppo-jax: end-to-end jitted PPO guided by K-means-selected expert demonstrations."""
+"""demoppo-jax: end-to-end jitted PPO guided by expert demonstrations."""
 
 import os as _os
+import warnings as _warnings
 
 __version__ = "0.1.0"
 
@@ -25,3 +26,7 @@ def _import_mjx_quietly() -> None:
 
 
 _import_mjx_quietly()
+# Brax warns at every MJCF load that its own pipelines are unmaintained (we step MJX): two lines
+# before nearly every message, an error's too
+_warnings.filterwarnings("ignore", message="Brax System, piplines and environments are not "
+                         "actively being maintained", category=UserWarning)  # fmt: skip

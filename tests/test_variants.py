@@ -266,3 +266,13 @@ def test_config_imports_nothing_from_guidance():
     imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
     imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     assert not [m for m in imported if m.startswith("demoppo_jax")], imported
+
+
+def test_brax_maintenance_warning_is_filtered():
+    import warnings
+
+    from demoppo_jax import envs
+
+    with warnings.catch_warnings(record=True) as caught:
+        envs.make("hopper")
+    assert not [w for w in caught if "not actively being maintained" in str(w.message)]
