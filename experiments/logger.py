@@ -15,6 +15,19 @@ from demoppo_jax.loop import ChunkResult
 BASE_COLUMNS = ["epoch", "env_steps", "run", "seed", "lfd_ratio"]
 
 
+def logged_epochs(csv_path: Path) -> dict[int, set[int]]:
+    """{run: the epochs of its complete rows} of a metrics.csv."""
+    out: dict[int, set[int]] = {}
+    with Path(csv_path).open(newline="") as f:
+        for row in csv.DictReader(f):
+            if _complete(row):
+                try:
+                    out.setdefault(int(row["run"]), set()).add(int(row["epoch"]))
+                except (KeyError, ValueError):
+                    continue
+    return out
+
+
 def _complete(row: dict) -> bool:
     """A CSV row with every column present and an integer epoch."""
     if None in row or any(v is None for v in row.values()):  # missing or extra fields

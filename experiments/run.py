@@ -252,6 +252,28 @@ class RunSession:
                 f"checkpoint in {resume} belongs to another config; "
                 "mismatching keys: " + "; ".join(mism)
             )
+        self.check_metrics_cover(Path(resume), ckpt.checkpoint_steps(resume)[-1])
+
+    def check_metrics_cover(self, run_dir: Path, epoch: int) -> None:
+        """metrics.csv must hold every run's rows up to the checkpoint's epoch: rows cut off
+        (a truncated file) cannot be rebuilt from a checkpoint, and a resumed run would leave
+        the gap in every report built on it."""
+        from demoppo_jax.experiments.logger import logged_epochs
+
+        path = run_dir / "metrics.csv"
+        if not path.exists():
+            return
+        logged = logged_epochs(path)
+        for run in range(self.config.num_runs):
+            missing = sorted(set(range(1, epoch + 1)) - logged.get(run, set()))
+            if missing:
+                gap = f"{missing[0]}" + (f"-{missing[-1]}" if len(missing) > 1 else "")
+                raise UserError(
+                    f"resume={run_dir}: metrics.csv lacks epoch(s) {gap} of run {run} "
+                    f"({len(missing)} of the {epoch} that checkpoint {epoch} covers: the file was "
+                    "cut off); they cannot be rebuilt from a checkpoint. Restore metrics.csv "
+                    f"from a copy, or start again with logging.run_dir={run_dir} overwrite=true"
+                )
 
     def load_demos(self) -> None:
         self.demos = load_demo_frames(self.config, self.env, self.demo_info)

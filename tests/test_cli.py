@@ -394,3 +394,22 @@ def test_added_keys_only_inside_free_form_dicts():
         for bad, match in bad_added.items():
             with pytest.raises(UserError, match=match):
                 _check_added_keys("config", ["+env.overrides.x=1", bad])
+
+
+def test_resume_refuses_a_metrics_csv_cut_off_before_its_checkpoint(full_run, tmp_path, capsys):
+    """Rows cut off (epochs 4-8 gone, a half-written line at the end): resume names the gap and
+    changes nothing, instead of continuing with the epochs missing."""
+    import shutil
+
+    d = tmp_path / "cut"
+    shutil.copytree(full_run[0], d)
+    lines = (d / "metrics.csv").read_text().splitlines(keepends=True)
+    kept = [lines[0]] + [ln for ln in lines[1:] if int(ln.split(",", 1)[0]) <= 3]
+    (d / "metrics.csv").write_text("".join(kept) + lines[-1][: len(lines[-1]) // 2])
+    before = _snapshot(d)
+    with pytest.raises(SystemExit) as exc:
+        run_cli.cli([f"resume={d}", "total_steps=512", "compilation_cache_dir=null"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "metrics.csv lacks epoch(s) 4-8 of run 0 (5 of the 8 that checkpoint 8 covers" in err
+    assert _snapshot(d) == before
