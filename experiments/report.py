@@ -344,12 +344,7 @@ def group(runs: list[Run], metric: str, max_steps: int | None) -> dict[str, list
             if dup:
                 srcs = sorted({r.source for r in m.runs if r.seed in dup})
                 raise ReportError(f"{env}: seed(s) {dup} of one method appear twice (in {srcs})")
-            if len(m.runs) < 2:
-                raise ReportError(
-                    f"{env}: method {m.key[0]} (ratio {m.runs[0].ratio:g}, {m.runs[0].source}) "
-                    "has 1 seed; at least 2 are needed for an interval"
-                )
-            m.runs.sort(key=lambda r: r.seed)
+            m.runs.sort(key=lambda r: r.seed)  # one seed: reported without intervals
         ms = sorted(methods.values(), key=lambda m: (not m.is_ppo, m.key))
         if not ms[0].is_ppo:
             raise ReportError(f"{env}: no PPO runs (lfd_ratio 0) to compare with")
@@ -485,7 +480,18 @@ def level_steps(ppo: np.ndarray, demo: np.ndarray, steps: np.ndarray) -> np.ndar
 
 
 def _bootstrap(data: tuple, statistic, n: int, seed: int):
+    """scipy's percentile bootstrap; with a single seed in some sample, the point estimate alone
+    (NaN interval: "n/a" in the tables, which say why)."""
+    from types import SimpleNamespace
+
     from scipy import stats
+
+    if min(len(d) for d in data) < 2:
+        with np.errstate(all="ignore"):
+            point = np.asarray(statistic(*data), float)
+        nan = np.full(point.shape, math.nan)
+        return SimpleNamespace(bootstrap_distribution=point[..., None],
+                               confidence_interval=SimpleNamespace(low=nan, high=nan))  # fmt: skip
 
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
@@ -612,9 +618,13 @@ def _csv(path: Path, header: list[str], rows: list[list]) -> None:
         w.writerows([[cell(v) for v in row] for row in rows])
 
 
+# set by report() when a method has one seed: the tables say why their intervals are n/a
+ONE_SEED_NOTE: list[str] = []
+
+
 def _write(out: Path, stem: str, lines: list[str], header: list[str], rows: list[list]) -> str:
     """``<stem>.md`` from ``lines`` and ``<stem>.csv`` from ``header`` + ``rows``; the Markdown."""
-    text = "\n".join(lines) + "\n"
+    text = "\n".join(lines + ONE_SEED_NOTE) + "\n"
     (out / f"{stem}.md").write_text(text)
     _csv(out / f"{stem}.csv", header, rows)
     return text
@@ -1111,6 +1121,10 @@ def report(
                 "takes only the envs asked for"
             )
     groups = group(runs, metric, max_steps)
+    single = sorted({f"{env} {m.label}" for env, ms in groups.items() for m in ms
+                     if len(m.runs) < 2})  # fmt: skip
+    note = f"One seed ({', '.join(single)}): no interval can be computed; those cells say n/a."
+    ONE_SEED_NOTE[:] = ["", note] if single else []
     curves = {env: build_curves(env, ms, metric, window) for env, ms in groups.items()}
     comps = [c for cv in curves.values() for c in compare(cv, resamples, seed)]
     out = Path(out)

@@ -198,13 +198,24 @@ def test_guidance_methods_in_one_table(tmp_path):
         rp.report([str(a), str(d)], tmp_path / "out2", resamples=200, plots=False)
 
 
+def test_one_seed_runs_are_reported_without_intervals(tmp_path):
+    """The README's main job trains one seed per method: its table has the point estimates, the
+    intervals say n/a, and the table says why."""
+    a = write_run(tmp_path / "a", {0.0: ppo_curve, 0.2: fast_curve}, seeds=(0,))
+    res = rp.report([str(a)], tmp_path / "out", resamples=200, plots=False)
+    rows = table(tmp_path / "out")
+    assert {r["method"] for r in rows} == {"DemoPPO (ratio 0.2)"}
+    assert "n/a" in res["table1"] and "One seed (hopper DemoPPO (ratio 0.2), hopper PPO)" in res[
+        "table1"]  # fmt: skip
+    assert "One seed" in res["final"]
+
+
 @pytest.mark.parametrize(
     "case, match",
     [
         ("env_setup", "different setups"),
         ("eval_settings", "different eval settings"),
         ("steps", "different step counts.*--max-steps 100000"),
-        ("one_seed", "has 1 seed"),
         ("no_csv", "metrics.csv is missing"),
         ("half_written", r"line 1202 has 4 fields instead of 10 \(half-written"),
         ("missing_rows", "run 1 has epochs"),
@@ -228,8 +239,6 @@ def test_clear_errors(tmp_path, case, match):
                                    extra={"num_eval_envs": 16})))  # fmt: skip
     elif case == "steps":
         paths.append(str(write_run(tmp_path / "b", curves, seeds=(5, 6), epochs=100)))
-    elif case == "one_seed":
-        paths = [str(write_run(tmp_path / "b", curves, seeds=(0,)))]
     elif case == "no_csv":
         (a / "metrics.csv").unlink()
     elif case == "half_written":
