@@ -79,6 +79,12 @@ def evaluate(cfg) -> dict:
         )
     if cfg.episodes < 1:
         raise UserError(f"episodes must be >= 1, got {cfg.episodes}")
+    if cfg.render:  # before the evaluation, not after it (minutes on a CPU)
+        from demoppo_jax.envs import rendering
+
+        ok, why = rendering.available()
+        if not ok:
+            raise UserError(f"cannot render: {why}")
     try:
         trainer, pp, norm, _ = ckpt.load_policy_params(run_dir, run=cfg.run)
     except ckpt.CheckpointError as e:

@@ -276,3 +276,21 @@ def test_brax_maintenance_warning_is_filtered():
     with warnings.catch_warnings(record=True) as caught:
         envs.make("hopper")
     assert not [w for w in caught if "not actively being maintained" in str(w.message)]
+
+
+def test_render_without_a_renderer_fails_before_the_evaluation(monkeypatch, capsys):
+    from demoppo_jax import checkpoint as ckpt
+    from demoppo_jax.envs import rendering
+    from demoppo_jax.experiments import evaluate
+
+    monkeypatch.setattr(rendering, "available", lambda: (False, "no display for GLFW"))
+
+    def no_eval(*a, **k):
+        raise AssertionError("evaluated before checking the renderer")
+
+    monkeypatch.setattr(ckpt, "load_policy_params", no_eval)
+    policy = Path(run_cli.__file__).parents[1] / "demos/swimmer/expert_ppo/policy"
+    with pytest.raises(SystemExit) as exc:
+        evaluate.main([f"checkpoint={policy}", "render=true"])
+    assert exc.value.code == 2
+    assert "cannot render: no display for GLFW" in capsys.readouterr().err
