@@ -219,6 +219,13 @@ class RunSession:
         from demoppo_jax.config import ConfigError
         from demoppo_jax.train import make_env
 
+        import re
+
+        if any(re.fullmatch(r"\+*lfd_sweep=\[\s*\]", o.strip()) for o in self.overrides):
+            raise UserError(
+                "lfd_sweep=[] sweeps nothing (it would train one run at lfd.ratio): list the "
+                "ratios, e.g. lfd_sweep=[0,0.4], or leave it out"
+            )
         try:
             self.config = schema.to_train_config(self.cfg)
             self.config.validate()

@@ -285,6 +285,7 @@ def test_sweep_runs_as_one_program_and_logs_each_runs_values(tmp_path):
         (["+bogus=1"], r"unknown key bogus; valid keys: env, ppo, lfd"),  # would be unread
         (["+lfd.ratoi=0.2"], r"unknown key lfd.ratoi; valid lfd keys: ratio, demos"),
         (["seeds=abc"], r"seeds=abc: Value 'abc' of type 'str' could not be converted"),
+        (["lfd_sweep=[]"], r"lfd_sweep=\[\] sweeps nothing .* e\.g\. lfd_sweep=\[0,0\.4\]"),
     ],
 )
 def test_cli_bad_input_is_one_error_line_exit_2(argv, match, capsys):
