@@ -215,11 +215,11 @@ class RunSession:
 
     def build_config(self) -> None:
         """The validated TrainConfig and its env."""
+        import re
+
         from demoppo_jax import envs, guidance
         from demoppo_jax.config import ConfigError
         from demoppo_jax.train import make_env
-
-        import re
 
         if any(re.fullmatch(r"\+*lfd_sweep=\[\s*\]", o.strip()) for o in self.overrides):
             raise UserError(
