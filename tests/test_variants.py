@@ -294,3 +294,31 @@ def test_render_without_a_renderer_fails_before_the_evaluation(monkeypatch, caps
         evaluate.main([f"checkpoint={policy}", "render=true"])
     assert exc.value.code == 2
     assert "cannot render: no display for GLFW" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "lfd",
+    [["lfd=bc_aux", "lfd.term=separate"], ["lfd.selection=none"],
+     ["lfd.selection=none", "lfd.advantage=decayed"]],  # bc_aux in the separate form, as parts
+)  # fmt: skip
+def test_bc_aux_separate_and_selection_none_from_the_cli(reach_demos, tmp_path, lfd):
+    path = tmp_path / "demos.npz"
+    n = reach_demos.obs.shape[0]
+    demos_io.save(demos_io.from_arrays(
+        np.asarray(reach_demos.obs), np.asarray(reach_demos.next_obs),
+        np.asarray(reach_demos.action), np.asarray(reach_demos.reward),
+        np.zeros(n, bool), np.arange(n) % 32 == 31, np.arange(n) // 32, env="probe_reach",
+    ), path)  # fmt: skip
+    d = tmp_path / "run"
+    overrides = ["env=probe_reach", "preset=tiny", "logging.progress=false",
+                 "logging.tensorboard=false", "logging.plot=false", "compilation_cache_dir=null",
+                 "total_steps=64", "epochs_per_chunk=2", "num_eval_envs=0", "lfd.ratio=0.5",
+                 f"lfd.demos={path}", f"logging.run_dir={d}", *lfd]  # fmt: skip
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        summary = run_cli.train(compose("config", overrides=overrides), overrides=overrides)
+    assert summary["exit_code"] == 0
+    import csv
+
+    rows = list(csv.DictReader((d / "metrics.csv").open()))
+    assert all(float(r["lfd/separate_updates"]) > 0 for r in rows)
+    assert all(float(r["lfd/selected"]) == float(r["lfd/sampled"]) > 0 for r in rows)  # no filter
