@@ -155,6 +155,13 @@ def _already_finished(run_dir: Path, epoch: int, config) -> dict:
     return summary
 
 
+def _clock(seconds: float) -> str:
+    """12.3 -> "0:12", 3725 -> "1:02:05"."""
+    m, sec = divmod(int(round(seconds)), 60)
+    h, m = divmod(m, 60)
+    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"
+
+
 def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
     """Runs the whole job described by a composed config. Returns the summary dict."""
     overrides = _hydra_overrides() if overrides is None else overrides
@@ -405,6 +412,8 @@ class RunSession:
                 unit_scale=True,
                 dynamic_ncols=True,
                 file=sys.stdout,
+                # no tqdm rate or ETA: both would count the first chunk's compile in
+                bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]",
             )
 
     # the chunk loop
@@ -520,11 +529,19 @@ class RunSession:
         tr = res.metrics["train/episode_return"][:, -1]
         sps = config.steps_per_epoch * config.chunk_epochs * config.num_runs / res.seconds
         post = {"steps/s": f"{sps:,.0f}"}
-        post["train_return"] = f"{float(jax.numpy.nanmean(tr)):.1f}" if tr.size else "-"
+        finite = np.isfinite(np.asarray(tr))  # no episode ended in some run's last epoch: NaN
+        mean_tr = float(np.asarray(tr)[finite].mean()) if finite.any() else None
+        post["train_return"] = "-" if mean_tr is None else f"{mean_tr:.1f}"
         if ev is not None:
             post["eval_return"] = f"{float(ev.mean()):.1f}"
-        if "lfd/selected_frac" in res.metrics:
-            post["lfd_sel"] = f"{float(res.metrics['lfd/selected_frac'][:, -1].mean()):.2f}"
+        guided = np.asarray([config.ratios[r % len(config.grid)] > 0
+                             for r in range(config.num_runs)])  # fmt: skip
+        if "lfd/selected_frac" in res.metrics and guided.any():  # the guided runs' mean only
+            sel = np.asarray(res.metrics["lfd/selected_frac"][:, -1])[guided]
+            post["lfd_sel"] = f"{float(sel.mean()):.2f}"
+        # the time left at this chunk's pace (tqdm's own rate counts the first compile in)
+        left = (config.num_epochs - res.epoch_end) * config.steps_per_epoch * config.num_runs
+        post["eta"] = _clock(left / sps) if sps > 0 else "-"
         self.bar.set_postfix(post)
         self.bar.update(config.chunk_epochs * config.steps_per_epoch)
 

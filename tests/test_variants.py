@@ -322,3 +322,23 @@ def test_bc_aux_separate_and_selection_none_from_the_cli(reach_demos, tmp_path, 
     rows = list(csv.DictReader((d / "metrics.csv").open()))
     assert all(float(r["lfd/separate_updates"]) > 0 for r in rows)
     assert all(float(r["lfd/selected"]) == float(r["lfd/sampled"]) > 0 for r in rows)  # no filter
+
+
+def test_progress_shows_the_guided_runs_selection_and_an_eta_from_the_chunk_pace():
+    import types
+
+    session = run_cli.RunSession.__new__(run_cli.RunSession)
+    session.config = dataclasses.replace(BASE, lfd_sweep=(0.0, 0.4), total_steps=10 * 32)
+    shown = {}
+    session.bar = types.SimpleNamespace(set_postfix=shown.update, update=lambda n: None)
+    nan = float("nan")
+    res = types.SimpleNamespace(
+        eval_metrics={}, seconds=2.0, epoch_end=2,
+        metrics={"train/episode_return": np.array([[1.0, nan], [3.0, nan]]),
+                 "lfd/selected_frac": np.array([[0.0, 0.0], [0.9, 0.8]])},
+    )  # fmt: skip
+    session._show_progress(res)
+    assert shown["train_return"] == "-"  # no episode ended in the last epoch
+    assert shown["lfd_sel"] == "0.80"  # the guided run's, not the mean with PPO's 0
+    # 2 runs x 2 epochs x 32 steps in 2 s = 64 steps/s; 8 epochs x 32 x 2 runs left = 8 s
+    assert shown["steps/s"] == "64" and shown["eta"] == "0:08"
