@@ -331,13 +331,17 @@ class RunSession:
         self.resume_epoch, config = int(progress["epoch"]), self.config
         c = config.chunk_epochs  # min(epochs_per_chunk, the run's epochs): longer when extended
         if self.resume_epoch < config.num_epochs and self.resume_epoch % c:
-            raise UserError(
-                f"resume={self.run_dir}: the run has {self.resume_epoch} epoch(s), fewer than "
-                f"one chunk (epochs_per_chunk={config.epochs_per_chunk}), so total_steps="
-                f"{config.total_steps} would continue it in chunks of {c} epochs from epoch "
-                f"{self.resume_epoch}; a run shorter than one chunk cannot be extended: start a "
-                "new run with the longer total_steps"
-            )
+            # a run shorter than one chunk, extended: it continues in chunks of its own length
+            # (an epoch's result does not depend on the chunk it runs in; the total rounds up
+            # to whole chunks, as always)
+            import dataclasses
+
+            self.config = config = dataclasses.replace(config, epochs_per_chunk=self.resume_epoch)
+            self.build_trainer()
+            c = config.chunk_epochs
+            print(f"the run has {self.resume_epoch} epoch(s), fewer than one chunk: it continues "
+                  f"in chunks of {c} to {config.num_epochs} epochs "
+                  f"({config.num_epochs * config.steps_per_epoch:,} env steps per run)")  # fmt: skip
         self.start_chunk = self.resume_epoch // c
         self.skipped = [s for s in ckpt.checkpoint_steps(self.run_dir) if s > self.step]
 

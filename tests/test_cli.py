@@ -127,19 +127,22 @@ def test_resume_of_a_finished_run_changes_nothing(full_run, capsys):
     assert _snapshot(d) == before  # summary.json, metrics.csv, checkpoints: untouched
 
 
-def test_extending_a_run_shorter_than_one_chunk_is_refused(tmp_path):
-    # 1 epoch, so its chunk was 1 epoch; 3 epochs make chunks of 2, which epoch 1 cannot start
-    d = tmp_path / "short"
+def test_extending_a_run_shorter_than_one_chunk(tmp_path, capsys):
+    """1 epoch (its chunk was 1 epoch), extended to 3: it continues in chunks of 1 epoch, and
+    each epoch trains as in a run that never stopped (chunks of 2)."""
+    d, ref = tmp_path / "short", tmp_path / "ref"
     assert _train(BASE + ["total_steps=32", f"logging.run_dir={d}"])["epochs"] == 1
-    before = _snapshot(d)
-    with pytest.raises(
-        UserError,
-        match=r"the run has 1 epoch\(s\), fewer than one chunk "
-        r"\(epochs_per_chunk=2\), so total_steps=96 would continue it in chunks "
-        r"of 2 epochs from epoch 1; a run shorter than one chunk cannot be extended",
-    ):
-        _train(["resume=" + str(d), "total_steps=96"])  # fmt: skip
-    assert _snapshot(d) == before
+    s = _train(["resume=" + str(d), "total_steps=96"])
+    assert s["exit_code"] == 0 and s["epochs"] == 3
+    assert "fewer than one chunk: it continues in chunks of 1 to 3 epochs (96 env steps" in (
+        capsys.readouterr().out
+    )
+    assert _train(BASE + ["total_steps=96", f"logging.run_dir={ref}"])["epochs"] == 4
+    got, want = _rows(d), _rows(ref)[:3]
+    assert [r["epoch"] for r in got] == ["1", "2", "3"]
+    for g, w in zip(got, want):
+        for k in ("train/episode_return", "train/approx_kl", "train/policy_loss"):
+            assert float(g[k]) == pytest.approx(float(w[k]), rel=1e-5, abs=1e-7), (g["epoch"], k)
 
 
 def test_resume_with_other_env_is_refused(full_run):
