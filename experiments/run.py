@@ -339,9 +339,9 @@ class RunSession:
             self.config = config = dataclasses.replace(config, epochs_per_chunk=self.resume_epoch)
             self.build_trainer()
             c = config.chunk_epochs
+            steps = config.num_epochs * config.steps_per_epoch
             print(f"the run has {self.resume_epoch} epoch(s), fewer than one chunk: it continues "
-                  f"in chunks of {c} to {config.num_epochs} epochs "
-                  f"({config.num_epochs * config.steps_per_epoch:,} env steps per run)")  # fmt: skip
+                  f"in chunks of {c} to {config.num_epochs} epochs ({steps:,} env steps per run)")
         self.start_chunk = self.resume_epoch // c
         self.skipped = [s for s in ckpt.checkpoint_steps(self.run_dir) if s > self.step]
 
