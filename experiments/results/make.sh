@@ -98,3 +98,7 @@ report $R/brax/calib-runs --metric eval --out $R/brax/calib/eval
 # Attribution (GPU, one program of 15 variants x seeds 0-4 + 200-209): which part earns the gain
 python -m experiments.attribution $R/attribution/runs/hopper-attribution --out $R/attribution \
   --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution"
+# demonstrations that are not all good (2-core CPU; 80 % noisy episodes), beside the grid above
+python -m experiments.attribution $R/attribution/runs/hopper-mixed-noise1-80 \
+  --reference $R/attribution/runs/hopper-attribution --out $R/attribution \
+  --name hopper-mixed-noise1-80 --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution (mixed)"
