@@ -83,7 +83,8 @@ def run_score(run: rep.Run, metric: str, kind: str) -> float:
     """A run's AUC (mean of its logged returns, per epoch or per evaluation) or final return
     (mean of the last 10 % of them, at least one)."""
     v = run.columns[rep.metric_column(metric)]
-    v = rep._ffill(v)[np.isfinite(rep._ffill(v))]
+    v = rep._ffill(v)
+    v = v[np.isfinite(v)]
     if not v.size:
         return math.nan
     return float(v.mean() if kind == "auc" else v[-max(1, math.ceil(0.1 * len(v))) :].mean())

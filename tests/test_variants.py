@@ -190,16 +190,21 @@ def test_rliable_statistics_by_hand():
     assert p["same"][0] == pytest.approx(0.5) and p["same"][1] < 0.5 < p["same"][2]
 
 
+def _save_reach_demos(frames, path: Path) -> None:
+    """The probe's demo frames as a dataset file (episodes of 32 frames) for the CLI."""
+    n = frames.obs.shape[0]
+    demos_io.save(demos_io.from_arrays(
+        np.asarray(frames.obs), np.asarray(frames.next_obs), np.asarray(frames.action),
+        np.asarray(frames.reward), np.zeros(n, bool), np.arange(n) % 32 == 31,
+        np.arange(n) // 32, env="probe_reach",
+    ), path)  # fmt: skip
+
+
 def test_attribution_report_chooses_on_the_tuning_seeds_only(reach_demos, tmp_path):
     """A variant grid trained through the run session, then ``experiments.attribution``: the
     tuned choices come from seeds 0-1, every table row from seeds 200-201."""
     path = tmp_path / "demos.npz"
-    n = reach_demos.obs.shape[0]
-    demos_io.save(demos_io.from_arrays(
-        np.asarray(reach_demos.obs), np.asarray(reach_demos.next_obs),
-        np.asarray(reach_demos.action), np.asarray(reach_demos.reward),
-        np.zeros(n, bool), np.arange(n) % 32 == 31, np.arange(n) // 32, env="probe_reach",
-    ), path)  # fmt: skip
+    _save_reach_demos(reach_demos, path)
     run_dir = tmp_path / "grid"
     variants = {"ppo": {"lfd": {"ratio": 0.0}}, "ppo_b": {"lfd": {"ratio": 0.0},
                 "ppo": {"policy_lr": 1e-2}}, "none": {"lfd": {"selection": "none"}},
@@ -303,12 +308,7 @@ def test_render_without_a_renderer_fails_before_the_evaluation(monkeypatch, caps
 )  # fmt: skip
 def test_bc_aux_separate_and_selection_none_from_the_cli(reach_demos, tmp_path, lfd):
     path = tmp_path / "demos.npz"
-    n = reach_demos.obs.shape[0]
-    demos_io.save(demos_io.from_arrays(
-        np.asarray(reach_demos.obs), np.asarray(reach_demos.next_obs),
-        np.asarray(reach_demos.action), np.asarray(reach_demos.reward),
-        np.zeros(n, bool), np.arange(n) % 32 == 31, np.arange(n) // 32, env="probe_reach",
-    ), path)  # fmt: skip
+    _save_reach_demos(reach_demos, path)
     d = tmp_path / "run"
     overrides = ["env=probe_reach", "preset=tiny", "logging.progress=false",
                  "logging.tensorboard=false", "logging.plot=false", "compilation_cache_dir=null",

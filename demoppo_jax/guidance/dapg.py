@@ -14,9 +14,17 @@ ours). lambda0 = 0.01, lambda1 = 0.95: hand_dapg's dapg/examples/dapg.txt. With
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 
 from demoppo_jax.guidance.base import EpochContext, Guidance, active_rows, knob, uniform_rows
+
+
+def dapg_weight(cfg, ctx: EpochContext) -> jax.Array:
+    """DAPG's w = lambda0 lambda1^k at epoch k, x E's largest advantage in the paper's form."""
+    hp, k = ctx.hparams, ctx.epoch.astype(jnp.float32)
+    w = knob(cfg, hp, "lfd.dapg_lambda0") * knob(cfg, hp, "lfd.dapg_lambda1") ** k
+    return w * jnp.max(ctx.e_advantage) if cfg.dapg_weight == "paper" else w
 
 
 class DAPG(Guidance):
@@ -26,11 +34,8 @@ class DAPG(Guidance):
     label = "DAPG"  # how tables, curves and the logger name its runs
 
     def batch(self, ctx: EpochContext):
-        cfg, hp, n = self.cfg, ctx.hparams, ctx.e_obs.shape[0]
-        k = ctx.epoch.astype(jnp.float32)
-        w = knob(cfg, hp, "lfd.dapg_lambda0") * knob(cfg, hp, "lfd.dapg_lambda1") ** k
-        if cfg.dapg_weight == "paper":
-            w = w * jnp.max(ctx.e_advantage)
+        cfg, n = self.cfg, ctx.e_obs.shape[0]
+        w = dapg_weight(cfg, ctx)
         # the loss term is a mean over the counted rows: n_active / |E| makes it a sum / |E|
         _, n_active = active_rows(ctx.ratio, n, self.capacity)
         return uniform_rows(cfg, self.networks, self.capacity, ctx, w * n_active / n, w)

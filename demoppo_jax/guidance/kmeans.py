@@ -29,6 +29,7 @@ from demoppo_jax.guidance.base import (
     sample_frames,
     select_mode,
 )
+from demoppo_jax.guidance.dapg import dapg_weight
 
 
 @struct.dataclass
@@ -220,10 +221,7 @@ def frame_weights(cfg, net, ctx: EpochContext, d: DemoFrames, n_sel: jax.Array) 
     if traced or mode == "decayed":
         w["decayed"] = c * knob(cfg, hp, "lfd.decay") ** k
     if traced or mode == "dapg":
-        lam = knob(cfg, hp, "lfd.dapg_lambda0") * knob(cfg, hp, "lfd.dapg_lambda1") ** k
-        if cfg.dapg_weight == "paper":
-            lam = lam * jnp.max(ctx.e_advantage)
-        w["dapg"] = lam * n_sel / ctx.e_obs.shape[0]
+        w["dapg"] = dapg_weight(cfg, ctx) * n_sel / ctx.e_obs.shape[0]
     if traced or mode == "adaptive":
         z2 = holdout_mismatch(cfg, net, ctx.policy_params, ctx.normalizer, ctx.demos, hp)
         w["adaptive"] = c * jnp.minimum(z2, 1.0)
