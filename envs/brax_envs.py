@@ -9,6 +9,7 @@ from typing import Any
 from brax import envs as brax_envs
 
 from demoppo_jax.envs.registry import register
+from demoppo_jax.envs.solver import apply_solver_budget, pop_solver_budget
 from demoppo_jax.envs.wrappers import traced_observation_size
 
 
@@ -37,23 +38,11 @@ def _fast_class(cls: type) -> type:
                                        "__module__": cls.__module__})  # fmt: skip
 
 
-SOLVER_KEYS = {"solver_iterations": "opt.iterations", "ls_iterations": "opt.ls_iterations"}
-
-
 def _make_factory(name: str):
     def factory(**cfg: Any):
-        solver = {SOLVER_KEYS[k]: cfg.pop(k) for k in SOLVER_KEYS}
-        for key, value in solver.items():
-            if value is not None and (
-                isinstance(value, bool) or not isinstance(value, int) or value < 1
-            ):
-                raise ValueError(
-                    f"{name}: {key.split('.')[1]} must be an integer >= 1 or null, got {value!r}"
-                )
+        budget = pop_solver_budget(name, cfg)
         env = _fast_class(brax_envs._envs[name])(backend="mjx", **cfg)  # noqa: SLF001
-        solver = {k: v for k, v in solver.items() if v is not None}
-        if solver:
-            env.sys = env.sys.tree_replace(solver)
+        env.sys = apply_solver_budget(env.sys, budget)
         return env
 
     return factory

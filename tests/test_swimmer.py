@@ -231,3 +231,29 @@ if __name__ == "__main__":
             f"{name:7s} total reward C {r['c']:.4f}  MJX {r['mjx']:.4f}  Brax-gen {r['brax']:.4f}"
             f"  | max|qpos-C|  MJX {err['mjx']:.2e}  Brax-gen {err['brax']:.2e}"
         )
+
+
+def test_solver_budget_steps_a_random_rollout_bit_identically():
+    """``solver_iterations=2, ls_iterations=8`` (the attribution runs' budget) gives the XML's
+    (8, 50) results bit for bit on random actions that hit the joint limits; 1 and 4 do not."""
+    assert (Swimmer().sys.opt.iterations, Swimmer().sys.opt.ls_iterations) == (8, 50)
+    n, steps = 8, 120
+
+    def rollout(**budget):
+        env = registry.make("swimmer", **budget)
+        state = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), n))
+        actions = jax.random.uniform(jax.random.PRNGKey(1), (steps, n, 2), minval=-1, maxval=1)
+
+        def body(s, a):
+            s = jax.vmap(env.step)(s, a)
+            return s, s.obs
+
+        return np.asarray(jax.jit(lambda s: jax.lax.scan(body, s, actions)[1])(state))
+
+    default = rollout()
+    joints = np.degrees(np.abs(default[:, :, 1:3]))
+    assert (joints > 99.0).mean() > 0.01  # the limits (100 deg) are active
+    np.testing.assert_array_equal(rollout(solver_iterations=2, ls_iterations=8), default)
+    assert np.abs(rollout(solver_iterations=1, ls_iterations=4) - default).max() > 1e-3
+    with pytest.raises(ValueError, match="swimmer: solver_iterations must be an integer >= 1"):
+        Swimmer(solver_iterations=0)

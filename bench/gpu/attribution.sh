@@ -1,6 +1,7 @@
-# The attribution grid (experiments/conf/variant/attribution.yaml: every variant x SEEDS as one
-# vmapped program), paper preset, the fixed MJX solver budget (1 iteration x 4 line-search
-# steps), STEPS env steps per run. Demonstrations carried (DEMOS) or, when absent, recorded on
+# The attribution grid (experiments/conf/variant/$VARIANT.yaml: every variant x SEEDS as one
+# vmapped program; attribution_steplimited for ant and humanoid), paper preset, a fixed MJX
+# solver budget (Brax's bodies 1 iteration x 4 line-search steps, swimmer 2 x 8), STEPS env
+# steps per run. Demonstrations carried (DEMOS) or, when absent, recorded on
 # the host CPU first. Stops before DEADLINE at a chunk boundary (time_limit_s); $OUT/$JOB.tgz
 # holds the run directory with its newest checkpoint: the next call continues it with
 # RESUME=<its unpacked run directory>.
@@ -12,18 +13,20 @@ source ${PRELUDE:-bench/gpu/prelude.sh}
 ENV_NAME=${ENV_NAME:-hopper}; OUT=${OUT:-/tmp/attribution-out}; JOB=${JOB:-$ENV_NAME-attribution}
 STEPS=${STEPS:-1000000}; SEEDS=${SEEDS:-[0,1,2,3,4,200,201,202,203,204,205,206,207,208,209]}
 R=/tmp/attr/$JOB; mkdir -p $OUT /tmp/attr
-# Brax's bodies take the fixed solver budget; swimmer (our port) has no such keys
+# Brax's bodies take their fixed solver budget; swimmer 2 x 8 (bit-identical to its XML's 8 x 50)
 SOLVER="+env.overrides.solver_iterations=1 +env.overrides.ls_iterations=4"
+case $ENV_NAME in ant|humanoid) VARIANT=${VARIANT:-attribution_steplimited} ;; esac
+VARIANT=${VARIANT:-attribution}
 case $ENV_NAME in
-  swimmer) SOLVER="" ;;&
+  swimmer) SOLVER="+env.overrides.solver_iterations=2 +env.overrides.ls_iterations=8" ;;&
   hopper) DEMOS=${DEMOS:-demos/hopper/sac100.npz}; EXPERT="expert.algo=sac expert.checkpoint=demos/hopper/expert_sac" ;;
   *) DEMOS=${DEMOS:-demos/$ENV_NAME/ppo100.npz}; EXPERT="expert.checkpoint=demos/$ENV_NAME/expert_ppo/policy" ;;
 esac
 if [ -z "${RESUME:-}" ] && [ ! -f $DEMOS ]; then
   t0=$SECONDS
   JAX_PLATFORMS=cpu python3 -m experiments.make_demos env=$ENV_NAME $EXPERT episodes=100 \
-    out=$DEMOS > $OUT/demos.log 2>&1
-  echo "demos: exit $? after $((SECONDS - t0)) s" | tee -a $OUT/demos.log
+    out=$DEMOS > $OUT/$JOB-demos.log 2>&1
+  echo "demos: exit $? after $((SECONDS - t0)) s" | tee -a $OUT/$JOB-demos.log
 fi
 [ -f $DEMOS ] && echo "demos: $DEMOS $(sha256sum $DEMOS | cut -c1-16)"
 LEFT=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - $(date +%s) ))
@@ -34,7 +37,7 @@ elif [ -n "${RESUME:-}" ]; then
   rm -rf $R; cp -r $RESUME $R
   args="resume=$R total_steps=$STEPS"
 else
-  args="env=$ENV_NAME variant=attribution seed_list=$SEEDS total_steps=$STEPS
+  args="env=$ENV_NAME variant=$VARIANT seed_list=$SEEDS total_steps=$STEPS
     epochs_per_chunk=10 lfd.demos=$DEMOS $SOLVER logging.progress=false logging.tensorboard=false
     logging.keep_checkpoints=1 logging.plot=false logging.run_dir=$R ${EXTRA:-}"
 fi
@@ -47,8 +50,8 @@ grep -e "first chunk" -e "final" -e "time limit" -e "rror" -e "epoch" $OUT/$JOB.
 # the run directory less its checkpoint (small), then the checkpoint in 15 MiB parts when it
 # fits what a call brings back (RESUME on a fresh machine needs it carried back in)
 tar czf $OUT/$JOB.tgz -C /tmp/attr --exclude=checkpoints $JOB
-tar czf /tmp/attr/ckpt.tgz -C /tmp/attr $JOB/checkpoints
-if [ $(stat -c %s /tmp/attr/ckpt.tgz) -lt $((45 << 20)) ]; then
-  split -b 15M -d /tmp/attr/ckpt.tgz $OUT/$JOB-ckpt.tgz.
+tar czf /tmp/attr/$JOB-ckpt.tgz -C /tmp/attr $JOB/checkpoints
+if [ $(stat -c %s /tmp/attr/$JOB-ckpt.tgz) -lt $((${CKPT_MAX_MIB:-45} << 20)) ]; then
+  split -b 15M -d /tmp/attr/$JOB-ckpt.tgz $OUT/$JOB-ckpt.tgz.
 fi
 ls -la $OUT

@@ -38,6 +38,7 @@ from brax.envs.base import PipelineEnv, State
 from brax.io import mjcf
 
 from demoppo_jax.envs import registry
+from demoppo_jax.envs.solver import apply_solver_budget, pop_solver_budget
 
 XML_PATH = pathlib.Path(__file__).resolve().parent / "xmls" / "swimmer.xml"
 
@@ -63,6 +64,11 @@ def default_config() -> dict[str, Any]:
         "reset_noise_scale": 0.1,  # qpos/qvel reset noise U(-s, s) (Gym/Brax: 0.1)
         "exclude_current_positions_from_observation": True,  # drop torso x, y: 8-dim obs
         "n_frames": 4,  # physics steps (dt 0.01) per env step: env dt 0.04 as in Gym/Brax
+        # MJX solver budget per physics step; null = the XML's (8 iterations, 50 line-search
+        # steps). 2 and 8 step a random-action rollout bit-identically, at a bounded cost
+        # under vmap (tests/test_swimmer.py)
+        "solver_iterations": None,
+        "ls_iterations": None,
     }
 
 
@@ -78,10 +84,11 @@ class Swimmer(PipelineEnv):
         """``overrides``: keys of ``default_config()`` (where each default and its meaning are),
         ``episode_length`` excepted (``envs.make`` hands it to the wrappers)."""
         cfg = registry.constructor_config("swimmer", default_config, overrides)
+        budget = pop_solver_budget("swimmer", cfg)
         with warnings.catch_warnings():
             # mjcf.load_model warns that Brax's own pipelines are unmaintained; we use MJX.
             warnings.filterwarnings("ignore", message="Brax System", category=UserWarning)
-            sys = mjcf.load_model(load_mj_model())
+            sys = apply_solver_budget(mjcf.load_model(load_mj_model()), budget)
         super().__init__(sys=sys, backend="mjx", n_frames=cfg["n_frames"])
         self._forward_reward_weight = cfg["forward_reward_weight"]
         self._ctrl_cost_weight = cfg["ctrl_cost_weight"]
