@@ -9,7 +9,8 @@ every number of the tables comes from the other seeds:
 
 - PPO tuned: of the variants named ``ppo*``, the best training AUC on the tuning seeds;
 - PPO + BC in the loss, tuned: of the variants named ``bcaux_loss*``, the best training AUC
-  among those whose KL early stop fires in at most 20 % of epochs on the tuning seeds.
+  among those whose KL early stop fires in at most 20 % of epochs on the tuning seeds (or, where
+  PPO at Table 2 stops more often than that, no more often than PPO does).
 
 Per variant (reporting seeds): IQM of each run's AUC (mean return over the run) and final return
 (mean of its last 10 % of logged points), training and deterministic-evaluation returns, with
@@ -102,8 +103,15 @@ def by_variant(runs: list[rep.Run]) -> dict[str, list[rep.Run]]:
 def choose(variants: dict[str, list[rep.Run]], tune: set[int]) -> tuple[dict, list[list]]:
     """The tuned choices on the tuning seeds: ({alias: variant}, rows of the tuning table)."""
     rows, chosen = [], {}
+
+    def kl_rate(runs: list[rep.Run]) -> float:
+        return float(np.mean([np.nanmean(r.columns["train/kl_stopped"]) for r in runs]))
+
+    # where PPO at Table 2 stops more often than KL_STOP_MAX (ant), no more often than it does
+    ppo = [r for r in variants.get("ppo", []) if r.seed in tune]
+    bc_kl_max = max(KL_STOP_MAX, kl_rate(ppo)) if ppo else KL_STOP_MAX
     for alias, prefix, kl_max in (("ppo_tuned", "ppo", None),
-                                  ("bcaux_loss_tuned", "bcaux_loss", KL_STOP_MAX)):  # fmt: skip
+                                  ("bcaux_loss_tuned", "bcaux_loss", bc_kl_max)):  # fmt: skip
         cands = []
         for name, runs in variants.items():
             if not (name == prefix or name.startswith(prefix + "_")):
@@ -112,7 +120,7 @@ def choose(variants: dict[str, list[rep.Run]], tune: set[int]) -> tuple[dict, li
             if not t:
                 raise rep.ReportError(f"{name}: no run on the tuning seeds {sorted(tune)}")
             auc = float(np.mean([run_score(r, "train", "auc") for r in t]))
-            kl = float(np.mean([np.nanmean(r.columns["train/kl_stopped"]) for r in t]))
+            kl = kl_rate(t)
             ok = kl_max is None or kl <= kl_max
             cands.append((auc if ok else -math.inf, name))
             rows.append([alias, name, len(t), round(auc, 1), round(kl, 3), ok])

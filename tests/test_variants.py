@@ -17,6 +17,7 @@ from demoppo_jax import demos as demos_io
 from demoppo_jax import guidance
 from demoppo_jax.config import ConfigError, LfDConfig, PPOConfig, TrainConfig
 from demoppo_jax.experiments import attribution, stats
+from demoppo_jax.experiments import report as rep
 from demoppo_jax.experiments import run as run_cli
 from demoppo_jax.experiments.schema import to_train_config
 from demoppo_jax.guidance.base import EpochContext, max_demo_frames
@@ -342,3 +343,26 @@ def test_progress_shows_the_guided_runs_selection_and_an_eta_from_the_chunk_pace
     assert shown["lfd_sel"] == "0.80"  # the guided run's, not the mean with PPO's 0
     # 2 runs x 2 epochs x 32 steps in 2 s = 64 steps/s; 8 epochs x 32 x 2 runs left = 8 s
     assert shown["steps/s"] == "64" and shown["eta"] == "0:08"
+
+
+def test_in_loss_bc_tuning_allows_what_ppo_itself_stops_at():
+    """The in-loss coefficient's KL criterion is 20 % of epochs, or PPO at Table 2's own rate
+    where that is higher (ant: 100 %); hand-made runs, AUC = mean training return."""
+
+    def run(seed, ret, kl):
+        cols = {"train/episode_return": np.array([ret, ret]), "train/kl_stopped": np.array(kl)}
+        return rep.Run("x", 0, seed, 0.0, {}, np.array([1, 2]), np.array([8, 16]), cols)
+
+    def grid(ppo_kl):
+        return {"ppo": [run(0, 1.0, ppo_kl)], "ppo_kl": [run(0, 2.0, ppo_kl)],
+                "bcaux_loss_a": [run(0, 5.0, [1.0, 1.0])],
+                "bcaux_loss_b": [run(0, 3.0, [0.0, 0.5])],
+                "bcaux_loss_c": [run(0, 4.0, [1.0, 0.0]), run(9, 99.0, [0.0, 0.0])]}  # fmt: skip
+
+    chosen, rows = attribution.choose(grid([0.0, 0.0]), {0})
+    assert chosen == {"ppo_tuned": "ppo_kl"}  # no coefficient stops in <= 20 % of epochs
+    assert [r[1] for r in rows if r[0] == "bcaux_loss_tuned" and r[5]] == []
+    chosen, _ = attribution.choose(grid([0.0, 1.0]), {0})  # PPO stops in half: b, c allowed
+    assert chosen == {"ppo_tuned": "ppo_kl", "bcaux_loss_tuned": "bcaux_loss_c"}  # seed 9 unread
+    chosen, _ = attribution.choose(grid([1.0, 1.0]), {0})
+    assert chosen["bcaux_loss_tuned"] == "bcaux_loss_a"

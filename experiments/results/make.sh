@@ -95,9 +95,11 @@ PY
 # Brax-scale row with the calibrated setting (ant, humanoid; massive preset, seeds 100-102, H100)
 report $R/brax/calib-runs --out $R/brax/calib
 report $R/brax/calib-runs --metric eval --out $R/brax/calib/eval
-# Attribution (GPU, one program of 15 variants x seeds 0-4 + 200-209): which part earns the gain
-python -m experiments.attribution $R/attribution/runs/hopper-attribution --out $R/attribution \
-  --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution"
+# Attribution (GPU, one program of the variants x seeds 0-4 + 200-209): which part earns the gain
+for e in hopper ant swimmer; do
+  python -m experiments.attribution $R/attribution/runs/$e-attribution --out $R/attribution \
+    --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution ($e)"
+done
 # demonstrations that are not all good (2-core CPU; 80 % noisy episodes), beside the grid above
 python -m experiments.attribution $R/attribution/runs/hopper-mixed-noise1-80 \
   --reference $R/attribution/runs/hopper-attribution --out $R/attribution \
