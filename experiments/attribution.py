@@ -57,6 +57,7 @@ REFERENCE_QUESTIONS = (
     ("a binding filter (H = 0.5) over selection none", "kmeans_h05", "none"),
     ("the advantage filter (td_positive) over the constant weight", "none_tdpos", "none"),
     ("selection none over tuned PPO", "none", "ppo_tuned@ref"),
+    ("K-means H = 0.9 over tuned PPO", "kmeans_h09", "ppo_tuned@ref"),
     ("K-means H = 0.5 over tuned PPO", "kmeans_h05", "ppo_tuned@ref"),
     ("td_positive over tuned PPO", "none_tdpos", "ppo_tuned@ref"),
     ("selection none: these demonstrations over the reference's", "none", "none@ref"),
