@@ -1,5 +1,5 @@
 """A chunk's two reset-pool paths in one process: epoch time with the epochs' pools from the
-shared reset program (``Trainer.chunk_pools``, the default while they fit ``train.POOL_BYTES``)
+shared reset program (``Trainer.chunk_pools``, the default while they fit ``programs.POOL_BYTES``)
 against the pools refreshed inside the chunk program (``POOL_BYTES = -1``).
 
 Both programs are compiled in the same process and called in alternation (ABBA), so that a
@@ -31,7 +31,7 @@ def main(argv=None) -> dict:
     p.add_argument("--repeats", type=int, default=8, help="timed one-epoch calls per path")
     p.add_argument("--json", default=None, help="append the result to this JSON list")
     a = p.parse_args(argv)
-    from demoppo_jax import train
+    from demoppo_jax import programs, train
 
     jax.config.update("jax_default_matmul_precision", "highest")  # as the CLI
     env, note = tp.resolve_env(a.env, {})
@@ -41,12 +41,12 @@ def main(argv=None) -> dict:
     cfg = tp.make_config(a.env, shape, int(env.episode_length), seeds=a.runs)
     trainer = train.make_train(cfg)
     state = jax.block_until_ready(trainer.init_runs(trainer.run_keys(), trainer.run_ratios()))
-    paths = {"outside": train.POOL_BYTES, "inside": -1}
+    paths = {"outside": programs.POOL_BYTES, "inside": -1}
     first, times = {}, {k: [] for k in paths}
 
     def call(name):
         nonlocal state
-        train.POOL_BYTES = paths[name]
+        programs.POOL_BYTES = paths[name]
         t0 = time.perf_counter()
         state = jax.block_until_ready(trainer.chunk(state, trainer.demos)[0])
         return time.perf_counter() - t0
@@ -63,7 +63,7 @@ def main(argv=None) -> dict:
         jax.block_until_ready(trainer.chunk_pools(state))
         pools_ms = 1e3 * (time.perf_counter() - t0)
     finally:
-        train.POOL_BYTES = paths["outside"]
+        programs.POOL_BYTES = paths["outside"]
     dev = jax.devices()[0]
     out = {"env": a.env, "runs": a.runs, "repeats": a.repeats, "jax": jax.__version__,
            "device": f"{dev.platform} ({dev.device_kind}, {os.cpu_count()} host cores)",

@@ -303,9 +303,9 @@ def test_init_and_eval_share_one_reset_program():
 def test_a_program_without_compile_options_is_counted_once(monkeypatch):
     """Without compile options (as on a GPU) the store keeps no second, equal jit for nested
     calls: two equal jits share one cache, which ``_cache_size`` would count twice."""
-    from demoppo_jax import train
+    from demoppo_jax import programs
 
-    monkeypatch.setattr(train, "_cheap_compile", lambda: None)
+    monkeypatch.setattr(programs, "_cheap_compile", lambda: None)
     t = make_train(SMALL)
     t.initial_states(t._init_env_keys(t.run_keys()))
     assert t.resets.nested is t.resets.jitted
