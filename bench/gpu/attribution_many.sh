@@ -1,6 +1,7 @@
 # Several attribution grids (bench/gpu/attribution.sh) at once on one GPU, one process per body:
 # each paper-preset program is bound by its sequence of small kernels, not by the GPU's width,
-# so programs side by side share the card (each body's log gives its epochs). $OUT/<env>.tgz
+# so programs side by side share the card, though not evenly (H100: ant's 255 runs ~3 s per
+# epoch beside swimmer's 225 at 20-25 s). $OUT/<env>.tgz (15 MiB parts when larger: cat them)
 # holds that body's run directory less its checkpoint, and its logs; the checkpoints stay in
 # /tmp/attr, where the next call on the warm machine continues them.
 #   usage: DEADLINE=$(( $(date +%s) + 560 )) ENVS="ant humanoid swimmer" bash bench/gpu/attribution_many.sh
@@ -18,5 +19,8 @@ wait
 for e in ${ENVS:-ant humanoid swimmer}; do
   tail -n 6 $STAGE/$e-attribution.sh.log
   tar czf $FINAL_OUT/$e.tgz -C $STAGE $(cd $STAGE && ls -d $e-*)
+  if [ $(stat -c %s $FINAL_OUT/$e.tgz) -gt $((15 << 20)) ]; then  # a file back is at most 16 MiB
+    split -b 15M -d $FINAL_OUT/$e.tgz $FINAL_OUT/$e.tgz. && rm $FINAL_OUT/$e.tgz
+  fi
 done
 ls -la $FINAL_OUT
