@@ -3,6 +3,7 @@ the attribution report and its rliable statistics (probe env, CPU)."""
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 from pathlib import Path
 
@@ -366,3 +367,51 @@ def test_in_loss_bc_tuning_allows_what_ppo_itself_stops_at():
     assert chosen == {"ppo_tuned": "ppo_kl", "bcaux_loss_tuned": "bcaux_loss_c"}  # seed 9 unread
     chosen, _ = attribution.choose(grid([1.0, 1.0]), {0})
     assert chosen["bcaux_loss_tuned"] == "bcaux_loss_a"
+
+
+def test_a_method_defined_here_registers_and_trains_through_the_run_session(reach_demos, tmp_path):
+    """A guidance method written in this file (selection: the dataset's first frames; weight:
+    1; form and coefficient: lfd.term, lfd.coef) is registered, trained by the CLI's session with
+    a sweep over lfd.coef, and named by its label; no library file knows it."""
+    from demoppo_jax.guidance.base import AuxBatch, active_rows, demo_target
+
+    class FirstFrames(guidance.Guidance):
+        name, label = "first_frames_test", "First frames"
+
+        def batch(self, ctx):
+            idx = jnp.arange(self.capacity) % ctx.demos.obs.shape[0]
+            mask, n = active_rows(ctx.ratio, ctx.e_obs.shape[0], self.capacity)
+            raw = demo_target(self.cfg, self.networks, ctx.demos.action[idx], ctx.hparams)
+            aux = AuxBatch(obs=ctx.demos.obs[idx], raw_action=raw, mask=mask,
+                           weight=jnp.ones((self.capacity,), jnp.float32))  # fmt: skip
+            return aux, {"lfd/ratio": ctx.ratio, "lfd/sampled": n, "lfd/selected": n}
+
+    with pytest.raises(TypeError, match="a Guidance subclass"):
+        guidance.register(object)
+    guidance.register(FirstFrames)
+    try:
+        with pytest.raises(ValueError, match="'first_frames_test' is already registered"):
+            guidance.register(type("Other", (FirstFrames,), {}))
+        path = tmp_path / "demos.npz"
+        _save_reach_demos(reach_demos, path)
+        overrides = ["env=probe_reach", "preset=tiny", "logging.progress=false",
+                     "logging.tensorboard=false", "compilation_cache_dir=null", "total_steps=64",
+                     "epochs_per_chunk=2", "num_eval_envs=2", "lfd.ratio=0.5",
+                     "lfd.method=first_frames_test", "lfd.term=unclipped",
+                     "sweep.lfd.coef=[0.0,5.0]", f"lfd.demos={path}",
+                     f"logging.run_dir={tmp_path / 'run'}"]  # fmt: skip
+        with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+            cfg = compose("config", overrides=overrides)
+            summary = run_cli.train(cfg, overrides=overrides)
+        assert summary["exit_code"] == 0
+        rows = list(csv.DictReader((tmp_path / "run" / "metrics.csv").open()))
+        by_coef = {float(r["lfd.coef"]): r for r in rows if r["epoch"] == rows[-1]["epoch"]}
+        assert sorted(by_coef) == [0.0, 5.0]
+        assert all(float(r["lfd/selected"]) > 0 for r in by_coef.values())
+        # the method's term acts: with coef 0 the policy loss is PPO's alone
+        assert by_coef[0.0]["train/policy_loss"] != by_coef[5.0]["train/policy_loss"]
+        assert guidance.label("first_frames_test") == "First frames"
+    finally:
+        guidance.METHODS.pop("first_frames_test", None)
+    with pytest.raises(ConfigError, match="lfd.method must be one of"):
+        guidance.validate(dataclasses.replace(BASE, lfd=LfDConfig(method="first_frames_test")))

@@ -11,6 +11,19 @@ METHODS: dict[str, type[Guidance]] = {
 }  # fmt: skip
 
 
+def register(cls: type[Guidance]) -> type[Guidance]:
+    """Adds a method to the registry under ``cls.name`` (usable as a class decorator): from then
+    on ``lfd.method=<name>`` trains it, from Python or the CLI. A name taken by another class is
+    refused."""
+    name = getattr(cls, "name", None)
+    if not (isinstance(cls, type) and issubclass(cls, Guidance)) or not isinstance(name, str):
+        raise TypeError(f"{cls!r}: a guidance method is a Guidance subclass with a str name")
+    if METHODS.get(name, cls) is not cls:
+        raise ValueError(f"lfd.method {name!r} is already registered ({METHODS[name].__name__})")
+    METHODS[name] = cls
+    return cls
+
+
 def validate(config) -> None:
     """A ``TrainConfig``'s guidance settings against the registry: ``ConfigError`` naming the bad
     value and the registered methods (``make_train`` and the CLI call it before compiling)."""
@@ -32,4 +45,4 @@ def make(cfg, networks, capacity: int) -> Guidance:
 
 
 __all__ = ["METHODS", "AuxBatch", "DemoFrames", "EpochContext", "Guidance", "label", "make",
-           "validate"]
+           "register", "validate"]  # fmt: skip
