@@ -236,7 +236,8 @@ if __name__ == "__main__":
 def test_solver_budget_steps_a_random_rollout_bit_identically():
     """``solver_iterations=2, ls_iterations=8`` (the attribution runs' budget) gives the XML's
     (8, 50) results bit for bit on random actions that hit the joint limits; 1 and 4 do not."""
-    assert (Swimmer().sys.opt.iterations, Swimmer().sys.opt.ls_iterations) == (8, 50)
+    opt = Swimmer().sys.opt
+    assert (opt.iterations, opt.ls_iterations) == (8, 50)
     n, steps = 8, 120
 
     def rollout(**budget):
