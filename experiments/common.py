@@ -165,6 +165,29 @@ class _PipeSafe:
         return getattr(self._stream, name)
 
 
+def exit_after(entry) -> None:
+    """Runs a CLI's ``entry()`` and ends the process with its exit status once its output is
+    flushed, without the interpreter's teardown: there a library thread (orbax/tensorstore, XLA)
+    calling back into a finalising interpreter can abort a run that finished cleanly (SIGABRT,
+    "FATAL: exception not rethrown"). Exceptions other than ``SystemExit`` propagate as usual."""
+    import logging
+
+    try:
+        entry()
+        code = 0
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+        if e.code is not None and not isinstance(e.code, int):
+            print(e.code, file=sys.stderr)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    logging.shutdown()
+    os._exit(code)
+
+
 def protect_stdout() -> None:
     """Makes ``print``/progress bars harmless once stdout's pipe is closed (CLI entry points)."""
     if not isinstance(sys.stdout, _PipeSafe):

@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from demoppo_jax.experiments.common import UserError, run_compose_app, set_precision
+from demoppo_jax.experiments.common import UserError, exit_after, run_compose_app, set_precision
 
 
 def _mj_model(env):
@@ -114,4 +114,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)

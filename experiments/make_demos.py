@@ -28,7 +28,7 @@ from hydra import compose
 from omegaconf import DictConfig, OmegaConf
 
 from demoppo_jax.experiments import schema
-from demoppo_jax.experiments.common import UserError, run_compose_app, set_precision
+from demoppo_jax.experiments.common import UserError, exit_after, run_compose_app, set_precision
 
 # Mean return under which the expert is reported as weak (published SAC/PPO results on the
 # Gym/Brax versions of these bodies reach well above these; the robots have no reference).
@@ -361,4 +361,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)

@@ -19,7 +19,13 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from demoppo_jax.experiments import schema
-from demoppo_jax.experiments.common import UserError, fail, protect_stdout, run_compose_app
+from demoppo_jax.experiments.common import (
+    UserError,
+    exit_after,
+    fail,
+    protect_stdout,
+    run_compose_app,
+)
 from demoppo_jax.experiments.run_config import (
     RESUME_MUTABLE,
     RESUME_TAKEN,
@@ -118,5 +124,10 @@ def main(cfg: DictConfig) -> None:
         raise SystemExit(summary["exit_code"])
 
 
+def entry() -> None:
+    """The ``demoppo-run`` script and ``python -m experiments.run``."""
+    exit_after(cli)
+
+
 if __name__ == "__main__":
-    cli()
+    entry()

@@ -102,8 +102,10 @@ class HostLoop:
             for s, h in old.items():
                 signal.signal(s, h)
             signal.set_wakeup_fd(wakeup)
-            for sock in self._wakeup:
-                sock.close()
+            r, w, watcher = self._wakeup
+            w.close()  # the watcher reads EOF and returns; then its socket can go
+            watcher.join(timeout=5)
+            r.close()
             if self.bar is not None:
                 self.bar.close()
             self.saver.close()
@@ -120,7 +122,6 @@ class HostLoop:
         r, w = socket.socketpair()
         w.setblocking(False)
         previous = signal.set_wakeup_fd(w.fileno())
-        self._wakeup = (r, w)
 
         def watch():
             while True:
@@ -140,7 +141,9 @@ class HostLoop:
                         pass
                     os._exit(128 + data[0])
 
-        threading.Thread(target=watch, daemon=True).start()
+        watcher = threading.Thread(target=watch, daemon=True)
+        watcher.start()
+        self._wakeup = (r, w, watcher)
         return previous
 
     def _on_signal(self, signum, _frame) -> None:

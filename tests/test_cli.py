@@ -417,3 +417,21 @@ def test_resume_refuses_a_metrics_csv_cut_off_before_its_checkpoint(full_run, tm
     err = capsys.readouterr().err
     assert "metrics.csv lacks epoch(s) 4-8 of run 0 (5 of the 8 that checkpoint 8 covers" in err
     assert _snapshot(d) == before
+
+
+@pytest.mark.parametrize("body, code", [("print('out')", 0), ("raise SystemExit(3)", 3)])
+def test_cli_entry_exits_with_its_status_without_interpreter_teardown(body, code):
+    """The CLIs end through ``exit_after``: output flushed, the status kept, and no teardown
+    (where a library thread calling into a finalising interpreter can abort the process)."""
+    prog = (
+        "import atexit, sys\n"
+        "from demoppo_jax.experiments.common import exit_after\n"
+        "atexit.register(lambda: print('teardown ran'))\n"
+        "def entry():\n"
+        "    sys.stdout.write('partial line, no newline')\n"
+        f"    {body}\n"
+        "exit_after(entry)\n"
+    )
+    p = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, timeout=120)
+    assert p.returncode == code, p.stderr
+    assert p.stdout.startswith("partial line, no newline") and "teardown ran" not in p.stdout
