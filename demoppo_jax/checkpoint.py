@@ -184,6 +184,36 @@ def config_mismatch(saved: TrainConfig, current: TrainConfig,
             if k not in ignore and a.get(k) != b.get(k)]  # fmt: skip
 
 
+# where a method's state lived before ``TrainingState.guidance`` held it: (now, then) prefixes
+_LEGACY_KEYS = ((".guidance['separate']", ".dp_opt_state"), (".guidance['bc_loss']", ".bc_loss"))
+
+
+def _legacy(key: str) -> str:
+    for now, then in _LEGACY_KEYS:
+        if key.startswith(now):
+            return then + key[len(now) :]
+    return key
+
+
+def _restore_step(mngr, step: int, targets: dict):
+    """One checkpoint's items; a state saved with the earlier layout of the method's state
+    (``_LEGACY_KEYS``) is read under its old names and handed back under the current ones."""
+
+    def read(t):
+        return mngr.restore(step, args=ocp.args.Composite(
+            state=ocp.args.StandardRestore(t), progress=ocp.args.JsonRestore()))  # fmt: skip
+
+    legacy = {_legacy(k): v for k, v in targets.items()}
+    try:
+        return read(targets)
+    except Exception:
+        if legacy.keys() == targets.keys():
+            raise
+        out = read(legacy)
+    back = {_legacy(k): k for k in targets}
+    return {"state": {back[k]: v for k, v in out["state"].items()}, "progress": out["progress"]}
+
+
 def restore(run_dir: str | Path, abstract_state, step: int | None = None,
             warn: Callable[[str], None] | None = None):  # fmt: skip
     """Restores (state, progress, step) from the newest readable checkpoint.
@@ -202,13 +232,7 @@ def restore(run_dir: str | Path, abstract_state, step: int | None = None,
     try:
         for s in reversed(steps):
             try:
-                out = mngr.restore(
-                    s,
-                    args=ocp.args.Composite(
-                        state=ocp.args.StandardRestore(_restore_targets(abstract_state)),
-                        progress=ocp.args.JsonRestore(),
-                    ),
-                )
+                out = _restore_step(mngr, s, _restore_targets(abstract_state))
                 return _from_items(out["state"], abstract_state), dict(out["progress"]), s
             except Exception as e:  # noqa: BLE001 - any read failure means "try an older one"
                 errors.append(f"step {s}: {type(e).__name__}: {str(e)[:200]}")

@@ -67,16 +67,29 @@ SELECTIONS = ("kmeans", "none")
 # form of the D_p term: unclipped (eq. 5); clipped (PPO's clipped surrogate against pi_old's
 # likelihood of the demo action); separate (own gradient steps after PPO's, own KL budget)
 TERMS = ("unclipped", "clipped", "separate")
-# Settings a sweep may vary: each is traced per run (no array shape depends on it), so a grid
-# of them x seeds trains as one vmapped program. Categorical ones are traced as an index.
-SWEEPABLE = (
-    "lfd.ratio", "lfd.threshold", "lfd.coef", "lfd.stop_epoch", "lfd.decay",
-    "lfd.advantage", "lfd.advantage_constant", "lfd.term", "lfd.action_limit",
-    "lfd.dapg_lambda0", "lfd.dapg_lambda1", "lfd.selection",
-    "ppo.policy_lr", "ppo.value_lr", "ppo.gamma", "ppo.gae_lambda", "ppo.clip_eps",
-    "ppo.target_kl", "ppo.entropy_coef", "ppo.reward_scaling",
-)  # fmt: skip
-CATEGORICAL = {"lfd.advantage": ADVANTAGES, "lfd.term": TERMS, "lfd.selection": SELECTIONS}
+
+
+def sweepable(default: Any, options: tuple[str, ...] | None = None):
+    """A field a sweep may vary per run: traced (no array shape depends on it), so a grid of
+    such settings x seeds trains as one vmapped program. A categorical one (a str) names its
+    ``options`` and is traced as an index into them (new options are appended: a checkpoint
+    stores the index). A config dataclass's fields are the one record of what is sweepable."""
+    return dataclasses.field(default=default, metadata={"sweepable": True, "options": options})
+
+
+def sweepable_fields(cls, group: str) -> dict[str, dataclasses.Field]:
+    """{"<group>.<name>": field} of ``cls``'s sweepable fields, in definition order."""
+    return {f"{group}.{f.name}": f for f in dataclasses.fields(cls) if f.metadata.get("sweepable")}
+
+
+# methods' own config classes (subclasses of LfDConfig), filled by guidance.register: how a
+# saved or composed config of lfd.method=<name> is rebuilt (config.py imports no method)
+LFD_CONFIGS: dict[str, type] = {}
+
+
+def lfd_config_class(method: str) -> type:
+    """The config dataclass of ``lfd.method=method`` (``LfDConfig`` unless it declares one)."""
+    return LFD_CONFIGS.get(method, LfDConfig)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,15 +106,16 @@ class PPOConfig:
     unroll_length: int = 1000  # env steps per env per epoch; batch |E| = num_envs * unroll_length
     num_minibatches: int = 1  # minibatches per pass over the batch (1 = full-batch iterations)
     update_epochs: int = 40  # passes over the batch per epoch (Table 2 "update interval")
-    policy_lr: float = 3e-4  # Adam step size of the policy
-    value_lr: float = 1e-3  # Adam step size of the value function
-    gamma: float = 0.99  # discount
-    gae_lambda: float = 0.97  # GAE lambda
-    clip_eps: float = 0.2  # PPO ratio clip
-    target_kl: float = 0.01  # early-stop policy updates when approx KL > 1.5 * target; 0 = off
-    entropy_coef: float = 0.0  # entropy bonus weight
+    policy_lr: float = sweepable(3e-4)  # Adam step size of the policy
+    value_lr: float = sweepable(1e-3)  # Adam step size of the value function
+    gamma: float = sweepable(0.99)  # discount
+    gae_lambda: float = sweepable(0.97)  # GAE lambda
+    clip_eps: float = sweepable(0.2)  # PPO ratio clip
+    # early-stop policy updates when approx KL > 1.5 * target; 0 = off
+    target_kl: float = sweepable(0.01)
+    entropy_coef: float = sweepable(0.0)  # entropy bonus weight
     max_grad_norm: float = 0.5  # global-norm gradient clipping (both optimizers); 0 = off
-    reward_scaling: float = 1.0  # rewards are multiplied by this before GAE
+    reward_scaling: float = sweepable(1.0)  # rewards are multiplied by this before GAE
     normalize_observations: bool = True  # running mean/std normaliser inside the networks
     # clip of the normalised observations to [-obs_clip, obs_clip]; None = off (Brax). A feature
     # constant so far has its std clamped at 1e-6, so its first change normalises to ~1e5+
@@ -180,38 +194,43 @@ class LfDConfig:
     """
 
     # demo frames sampled per epoch as a fraction of |E|; 0 = plain PPO (paper 0.2; calibrated 0.4)
-    ratio: float = 0.0
+    ratio: float = sweepable(0.0)
     demos: str | None = None  # dataset path; None -> demos/<env>/expert.npz
     # kmeans (the paper's D_p selection) | bc_init (behaviour cloning, then PPO; any ratio > 0
     # turns it on) | dapg (every sampled frame, weight lambda0 lambda1^epoch) | bc_aux (PPO + a
     # decaying BC term: coef * decay^epoch)
     method: str = "kmeans"
-    selection: str = "kmeans"  # kmeans (the paper's D_p filter) | none (SELECTIONS)
+    # kmeans (the paper's D_p filter) | none (SELECTIONS)
+    selection: str = sweepable("kmeans", SELECTIONS)
     num_clusters: int = 8  # K for the K-means over E's observations
     num_action_clusters: int | None = None  # K for E's actions; None -> num_clusters
     threshold_mode: str = "quantile"  # quantile: H = q-quantile of E's own distances; absolute
-    threshold: float = 1.0  # q in (0, 1] (quantile mode) or H in normalised units (absolute)
+    # q in (0, 1] (quantile mode) or H in normalised units (absolute)
+    threshold: float = sweepable(1.0)
     kmeans_iters: int = 25  # Lloyd iteration cap
     kmeans_tol: float = 1e-4  # stop when the largest centroid shift is below this
     kmeans_init: str = "kmeans++"  # kmeans++ | random
     kmeans_max_points: int = 8192  # K-means runs on a uniform subsample of E of at most this size
     # guidance off from this epoch on (paper: "after several"); never by default. On 1 M-step
     # paper-preset runs, half the run (125) ended higher on held-out seeds (RESULTS.md, stop study)
-    stop_epoch: int = 1_000_000
+    stop_epoch: int = sweepable(1_000_000)
     schedule: str = "constant"  # ratio schedule while on: constant | linear | exponential
-    decay: float = 0.97  # per-epoch factor: of the exponential schedule; of bc_aux's term weight
-    advantage: str = "constant"  # D_p frame weight (ADVANTAGES): td | td_positive | constant | ...
-    advantage_constant: float = 1.0  # advantage given to every D_p frame in 'constant' mode
-    coef: float = 1.0  # weight of the D_p term in the policy loss
+    # per-epoch factor: of the exponential schedule; of bc_aux's term weight
+    decay: float = sweepable(0.97)
+    # D_p frame weight (ADVANTAGES): td | td_positive | constant | ...
+    advantage: str = sweepable("constant", ADVANTAGES)
+    # advantage given to every D_p frame in 'constant' mode
+    advantage_constant: float = sweepable(1.0)
+    coef: float = sweepable(1.0)  # weight of the D_p term in the policy loss
     # form of the D_p term (TERMS): unclipped (eq. 5, inside PPO's loss) | clipped (PPO's
     # surrogate vs pi_old) | separate (own steps after PPO's, own Adam state and KL budget)
-    term: str = "separate"
+    term: str = sweepable("separate", TERMS)
     # share of the demo frames (the last ones, whole episodes when recorded in order) never
     # sampled for D_p: lfd/holdout_logprob is the policy's mean log-likelihood on them
     holdout: float = 0.02
     # demo actions clipped to +-this before the policy's inverse transform: a tanh policy's
     # target for a saturated demo action is atanh(limit) (0.995: 3.0; 1.0: atanh(1 - 1e-6) = 7.25)
-    action_limit: float = 1.0
+    action_limit: float = sweepable(1.0)
     # behaviour-cloning pre-training (bc_init always; other methods when bc_pretrain): Adam
     # steps, frames per step, step size (mjrl's BC: 1e-3) of the policy mean's squared error
     bc_pretrain: bool = False
@@ -220,8 +239,8 @@ class LfDConfig:
     bc_lr: float = 1e-3
     # dapg: w = dapg_lambda0 * dapg_lambda1^epoch (hand_dapg's published 0.01, 0.95), times E's
     # largest advantage in the paper's form (dapg_weight=paper) or not, as mjrl's code (code)
-    dapg_lambda0: float = 0.01
-    dapg_lambda1: float = 0.95
+    dapg_lambda0: float = sweepable(0.01)
+    dapg_lambda1: float = sweepable(0.95)
     dapg_weight: str = "paper"
 
     def validate(self, batch_size: int | None = None) -> None:
@@ -315,6 +334,13 @@ class LfDConfig:
             self.dapg_weight in ("paper", "code"),
             f"lfd.dapg_weight must be 'paper' or 'code', got {self.dapg_weight!r}",
         )
+
+
+# the built-in settings a sweep may vary (a method's own config class may add its own)
+SWEEPABLE = tuple({**sweepable_fields(LfDConfig, "lfd"), **sweepable_fields(PPOConfig, "ppo")})
+CATEGORICAL = {k: f.metadata["options"]
+               for k, f in {**sweepable_fields(LfDConfig, "lfd")}.items()
+               if f.metadata["options"]}  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -421,6 +447,21 @@ class TrainConfig:
         )  # fmt: skip
 
     @property
+    def sweepable(self) -> dict[str, dataclasses.Field]:
+        """{key: field} of the settings this config's runs may vary (its method's config class
+        may add to the built-in ``SWEEPABLE``)."""
+        return {**sweepable_fields(type(self.lfd), "lfd"), **sweepable_fields(PPOConfig, "ppo")}
+
+    def values_over_runs(self, key: str) -> set:
+        """The values setting ``key`` ("lfd.term") takes over the runs (static)."""
+        return {self.at(g).value_of(key) for g in self.grid}
+
+    def options_of(self, key: str) -> tuple[str, ...] | None:
+        """The options of a categorical sweepable setting (traced as an index), else None."""
+        f = self.sweepable.get(key)
+        return None if f is None else f.metadata["options"]
+
+    @property
     def steps_per_epoch(self) -> int:
         return self.ppo.batch_size
 
@@ -502,9 +543,9 @@ class TrainConfig:
             _check(len(set(keys)) == len(keys), f"variants.{name} sets a key twice: {keys}")
             for k in keys:
                 _check(
-                    k in SWEEPABLE,
+                    k in self.sweepable,
                     f"variants.{name}.{k} cannot vary per run: only settings no array shape "
-                    f"depends on are traced per run ({', '.join(SWEEPABLE)})",
+                    f"depends on are traced per run ({', '.join(self.sweepable)})",
                 )
                 _check(
                     k not in dict(self.swept),
@@ -516,9 +557,9 @@ class TrainConfig:
         keys = [k for k, _ in self.swept]
         for k in keys:
             _check(
-                k in SWEEPABLE,
+                k in self.sweepable,
                 f"sweep.{k} cannot be swept: only settings no array shape depends on are traced "
-                f"per run ({', '.join(SWEEPABLE)}); shapes (K, batch sizes, networks), modes "
+                f"per run ({', '.join(self.sweepable)}); shapes (K, batch sizes, networks), modes "
                 "and env settings need separate runs",
             )
         _check(len(set(keys)) == len(keys), f"swept twice (sweep and lfd_sweep?): {keys}")
@@ -555,4 +596,5 @@ class TrainConfig:
         d["variants"] = tuple(
             (name, tuple(tuple(kv) for kv in point)) for name, point in d.get("variants", ())
         )
-        return cls(ppo=PPOConfig(**ppo), lfd=LfDConfig(**lfd), **d)
+        lfd_cls = lfd_config_class(lfd.get("method", LfDConfig.method))
+        return cls(ppo=PPOConfig(**ppo), lfd=lfd_cls(**lfd), **d)

@@ -9,7 +9,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from demoppo_jax.guidance.base import AuxBatch, weighted_loglik
+from demoppo_jax.guidance.base import AuxBatch
 
 
 @struct.dataclass
@@ -37,10 +37,11 @@ def policy_loss(
     entropy_coef: float,
     lfd_coef: float = 1.0,
     lfd_form: str | jax.Array = "unclipped",
-    aux_term: Callable = weighted_loglik,
+    aux_term: Callable | None = None,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Clipped-surrogate PPO loss on E, minus the entropy bonus, plus ``lfd_coef`` x the
-    guidance method's ``aux_term(aux, logp, lfd_form, clip_eps)`` on its demo rows."""
+    guidance method's ``aux_term(aux, logp, lfd_form, clip_eps)`` on its demo rows (default:
+    the built-in forms, ``parts.weighted_loglik``)."""
     n = batch.obs.shape[0]
     if aux is None:
         mean, log_std = networks.dist_params(policy_params, normalizer, batch.obs)
@@ -68,6 +69,8 @@ def policy_loss(
         "train/clip_frac": jnp.mean((jnp.abs(ratio - 1.0) > clip_eps).astype(jnp.float32)),
     }
     if aux is not None:
+        if aux_term is None:
+            from demoppo_jax.guidance.parts import weighted_loglik as aux_term
         term, dp_logp = aux_term(aux, aux_logp, lfd_form, clip_eps)
         loss = loss + lfd_coef * term
         metrics["lfd/loss"] = term

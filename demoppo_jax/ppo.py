@@ -20,7 +20,7 @@ from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from demoppo_jax import acting, guidance, losses
-from demoppo_jax.config import CATEGORICAL, TrainConfig
+from demoppo_jax.config import TrainConfig
 from demoppo_jax.gae import compute_gae, td_error
 from demoppo_jax.guidance.base import (
     DemoFrames,
@@ -29,6 +29,8 @@ from demoppo_jax.guidance.base import (
     knob,
     scheduled_ratio,
 )
+from demoppo_jax.guidance.parts import SeparateSteps
+from demoppo_jax.utils import keep_where
 
 
 @struct.dataclass
@@ -46,8 +48,9 @@ class TrainingState:
     lfd_ratio: jax.Array  # [] this run's base demonstration ratio (vmappable sweep axis)
     # this run's other swept settings {"lfd.coef": [], ...} (categorical ones as an index)
     hparams: dict = struct.field(default_factory=dict)
-    dp_opt_state: Any = None  # Adam state of the lfd.term=separate D_p steps (else None)
-    bc_loss: jax.Array | None = None  # [2] first and last BC pre-training loss (else None)
+    # the guidance method's own state: {form name: its state} of forms with steps of their own
+    # (the separate form's Adam state), "bc_loss": [2] first and last BC pre-training loss
+    guidance: dict = struct.field(default_factory=dict)
 
 
 def _flat(x: jax.Array) -> jax.Array:
@@ -77,11 +80,6 @@ def _finite(tree) -> jax.Array:
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
-def keep_where(cond: jax.Array, old, new):
-    """``old`` where ``cond`` (a masked update), else ``new``; leaf by leaf."""
-    return jax.tree.map(lambda o, n: jnp.where(cond, o, n), old, new)
-
-
 def _optimizer(lr: float | jax.Array, max_grad_norm: float):
     # a traced (swept) step size enters as a constant schedule: same arithmetic as a float
     tx = optax.adam(lr if isinstance(lr, float) else (lambda _: lr))
@@ -101,9 +99,9 @@ class PPO:
     guidance: guidance.Guidance
 
     @property
-    def _separate(self) -> bool:
-        """Static: do some runs take separate D_p steps (lfd.term=separate with demo rows)?"""
-        return self._aux_rows and "separate" in self.values_of("lfd.term")
+    def _own_steps(self) -> bool:
+        """Static: do some runs take demo steps of their own (the separate form)?"""
+        return self._aux_rows and any(f.own_steps for f in self.guidance.forms().values())
 
     @property
     def _aux_rows(self) -> bool:
@@ -121,8 +119,7 @@ class PPO:
 
     def values_of(self, key: str) -> set:
         """Static: the values setting ``key`` takes over the runs."""
-        group, name = key.split(".")
-        return {getattr(getattr(self.config.at(g), group), name) for g in self.config.grid}
+        return self.config.values_over_runs(key)
 
     def epoch(self, ts: TrainingState, demos: DemoFrames | None = None, pool=None):
         """One PPO(+LfD) epoch of one run. Returns (new state, metrics dict of scalars).
@@ -139,13 +136,14 @@ class PPO:
 
         # SGD: update_epochs passes x num_minibatches steps, policy steps masked after KL stop
         with jax.named_scope("sgd"):
-            (pp, vp, popt, vopt, stopped, dpopt), sgd_metrics = self._sgd(
+            (pp, vp, popt, vopt, stopped, gstate), sgd_metrics = self._sgd(
                 ts, normalizer, batch, dp, k_sgd
             )
 
         # METRICS
-        if ts.bc_loss is not None:
-            metrics["lfd/bc_loss_start"], metrics["lfd/bc_loss_end"] = ts.bc_loss[0], ts.bc_loss[1]
+        if "bc_loss" in ts.guidance:
+            bc = ts.guidance["bc_loss"]
+            metrics["lfd/bc_loss_start"], metrics["lfd/bc_loss_end"] = bc[0], bc[1]
         if demos is not None:
             metrics["lfd/holdout_logprob"] = holdout_logprob(
                 self.config.lfd, self.networks, pp, normalizer, demos, ts.hparams
@@ -181,7 +179,7 @@ class PPO:
             value_params=vp,
             policy_opt_state=popt,
             value_opt_state=vopt,
-            dp_opt_state=dpopt,
+            guidance=gstate,
             normalizer=normalizer,
             env_state=env_state,
             key=key,
@@ -241,7 +239,7 @@ class PPO:
             hparams=ts.hparams,
         )  # fmt: skip
         dp, metrics = self.guidance.batch(ctx)
-        if "clipped" in self.values_of("lfd.term"):  # pi_old's likelihood of the demo actions
+        if self.guidance.needs_old_logprob:  # pi_old's likelihood of the demo actions
             mean, log_std = self.networks.dist_params(ts.policy_params, normalizer, dp.obs)
             dp = dp.replace(log_prob=self.networks.raw_log_prob(dp.raw_action, mean, log_std))
         return dp, metrics
@@ -250,7 +248,7 @@ class PPO:
         cfg, net = self.config.ppo, self.networks
         ptx, vtx = self._optimizers(ts.hparams)
         n_mb = cfg.num_minibatches
-        clip_eps, form = self._knob(ts, "ppo.clip_eps"), self._knob(ts, "lfd.term")
+        clip_eps, form = self._knob(ts, "ppo.clip_eps"), self.guidance.form_mode(ts.hparams)
         lfd_coef = self._knob(ts, "lfd.coef")
         p_loss = functools.partial(
             losses.policy_loss, networks=net, clip_eps=clip_eps,
@@ -300,53 +298,17 @@ class PPO:
         keys = jax.random.split(key, cfg.update_epochs)
         carry, metrics = jax.lax.scan(one_pass, carry, keys)
         metrics = jax.tree.map(lambda x: x.reshape(-1), metrics)
-        dpopt = ts.dp_opt_state
-        if dp is not None and self._separate:
+        gstate = ts.guidance
+        if dp is not None and self._own_steps:
             pp, vp, popt, vopt, stopped = carry
+            steps = SeparateSteps(networks=net, policy_params=pp, ptx=ptx, normalizer=normalizer,
+                                  batch=batch, rows=dp, keys=keys, split=split, coef=lfd_coef,
+                                  kl_limit=kl_limit, on=True)  # fmt: skip
             with jax.named_scope("dp_separate"):
-                pp, dpopt, n_upd = self._separate_dp_steps(
-                    pp, dpopt, ptx, normalizer, batch, dp, keys, split, lfd_coef,
-                    kl_limit, form,
-                )  # fmt: skip
+                pp, gstate, own = self.guidance.after_ppo(steps, gstate, form)
             carry = (pp, vp, popt, vopt, stopped)
-            metrics["lfd/separate_updates"] = n_upd
-        return carry + (dpopt,), metrics
-
-    def _separate_dp_steps(self, pp, popt, ptx, normalizer, batch, dp, keys, split, coef,
-                           kl_limit, form):  # fmt: skip
-        """``lfd.term=separate``: after PPO's updates, as many D_p-only steps (eq. 5 term) with
-        an Adam state and a KL budget of their own (KL on E from the post-PPO policy). A step
-        with no selected frame, and runs of another form (a swept ``lfd.term``), change
-        nothing (no Adam momentum step without a D_p gradient)."""
-        net = self.networks
-        mean, log_std = net.dist_params(pp, normalizer, batch.obs)
-        logp_ref = net.raw_log_prob(batch.raw_action, mean, log_std)
-        on = True if isinstance(form, str) else form == CATEGORICAL["lfd.term"].index("separate")
-
-        def loss(p, dp_mb):
-            m, s = net.dist_params(p, normalizer, dp_mb.obs)
-            term, _ = self.guidance.term(dp_mb, net.raw_log_prob(dp_mb.raw_action, m, s),
-                                         "unclipped", 0.0)  # fmt: skip
-            return coef * term
-
-        def step(carry, dp_mb):
-            p, o, stopped = carry
-            if kl_limit is not None:
-                m, s = net.dist_params(p, normalizer, batch.obs)
-                kl = losses.approx_kl(net.raw_log_prob(batch.raw_action, m, s) - logp_ref)
-                stopped = stopped | (kl > kl_limit)
-            g = jax.grad(loss)(p, dp_mb)
-            upd, new_o = ptx.update(g, o, p)
-            new_p = optax.apply_updates(p, upd)
-            keep = stopped | jnp.logical_not(on) | (jnp.sum(dp_mb.mask) == 0)
-            new_p, new_o = keep_where(keep, (p, o), (new_p, new_o))
-            return (new_p, new_o, stopped), 1.0 - keep.astype(jnp.float32)
-
-        def one_pass(carry, k):
-            return jax.lax.scan(step, carry, split(dp, jax.random.fold_in(k, 1)))
-
-        (pp, popt, _), upd = jax.lax.scan(one_pass, (pp, popt, jnp.array(False)), keys)
-        return pp, popt, jnp.sum(upd)
+            metrics.update(own)
+        return carry + (gstate,), metrics
 
     def _constrain_envs(self, env_state):
         if self.mesh is None:

@@ -18,10 +18,10 @@ import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec
 
 from demoppo_jax import acting, executables
-from demoppo_jax.config import CATEGORICAL
 from demoppo_jax.envs.wrappers import compiler_options, known_options, strong
 from demoppo_jax.guidance.base import DemoFrames
-from demoppo_jax.ppo import PPO, TrainingState, keep_where
+from demoppo_jax.ppo import PPO, TrainingState
+from demoppo_jax.utils import keep_where
 
 # CPU compile options for programs that run once (a plain init) or a few times per chunk for a
 # few milliseconds (the MJX reset): a start waits for their compile, not their run (hopper's
@@ -70,7 +70,7 @@ class Programs(PPO):
             epoch=jnp.zeros((), jnp.int32),
             lfd_ratio=jnp.asarray(ratio, jnp.float32),
             hparams=hparams,
-            dp_opt_state=ptx.init(pp) if self._separate else None,
+            guidance=self.guidance.init_state(ptx, pp) if self._aux_rows else {},
         )
 
     def env_keys(self, key: jax.Array) -> jax.Array:
@@ -87,8 +87,8 @@ class Programs(PPO):
                                               ts.hparams)  # fmt: skip
         ptx, _ = self._optimizers(ts.hparams)
         new = ts.replace(policy_params=pp, normalizer=norm, policy_opt_state=ptx.init(pp),
-                         key=key, bc_loss=bc)  # fmt: skip
-        old = ts.replace(bc_loss=jnp.full((2,), jnp.nan, jnp.float32))
+                         key=key, guidance={**ts.guidance, "bc_loss": bc})  # fmt: skip
+        old = ts.replace(guidance={**ts.guidance, "bc_loss": jnp.full((2,), jnp.nan, jnp.float32)})
         return keep_where(ts.lfd_ratio <= 0, old, new)
 
     def run_epochs(self, ts: TrainingState, demos, num_epochs: int, pools=None):
@@ -123,10 +123,10 @@ class Programs(PPO):
         for key in self.config.per_run_keys:
             if key == "lfd.ratio":
                 continue
-            vals = [g[key] for g in self.config.grid]
-            if key in CATEGORICAL:
-                vals = np.asarray([CATEGORICAL[key].index(v) for v in vals], np.int32)
-            elif key == "lfd.stop_epoch":
+            vals, options = [g[key] for g in self.config.grid], self.config.options_of(key)
+            if options:
+                vals = np.asarray([options.index(v) for v in vals], np.int32)
+            elif self.config.sweepable[key].type in (int, "int"):
                 vals = np.asarray(vals, np.int32)
             else:
                 vals = np.asarray(vals, np.float32)

@@ -77,7 +77,7 @@ def make_train(config: TrainConfig, demos: DemoFrames | None = None, env=None) -
                 f"num_devices = {config.num_devices} but only {len(devices)} device(s) are visible"
             )
         mesh = Mesh(np.asarray(devices[: config.num_devices]), ("data",))
-    method = guidance.make(config.lfd, networks, capacity)
+    method = guidance.make(config.lfd, networks, capacity, config.values_over_runs)
     return Trainer(config, env, networks, demos, capacity, mesh, method)
 
 

@@ -16,21 +16,29 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from demoppo_jax.config import LfDConfig, PPOConfig, TrainConfig
+from demoppo_jax.config import LFD_CONFIGS, ConfigError, LfDConfig, PPOConfig, TrainConfig
 
 
-def _sweep_schema(name: str, config_cls) -> type:
+def _lfd_fields() -> dict[str, tuple[dataclasses.Field, type]]:
+    """{name: (field, its class)} of LfDConfig and of every registered method's config class."""
+    out = {f.name: (f, LfDConfig) for f in dataclasses.fields(LfDConfig)}
+    for cls in LFD_CONFIGS.values():
+        for f in dataclasses.fields(cls):
+            out.setdefault(f.name, (f, cls))
+    return out
+
+
+def _sweep_schema(name: str, names) -> type:
     """``sweep.<group>``: a list-or-null per setting of the group (null = not swept). Every
     setting is accepted here so that ``TrainConfig.validate`` can refuse an unsweepable one
     with the reason and the list of sweepable ones."""
-    fields = [
-        (f.name, list[Any] | None, field(default=None)) for f in dataclasses.fields(config_cls)
-    ]
-    return dataclasses.make_dataclass(name, fields)
+    return dataclasses.make_dataclass(
+        name, [(n, list[Any] | None, field(default=None)) for n in names]
+    )
 
 
-LfDSweepSchema = _sweep_schema("LfDSweepSchema", LfDConfig)
-PPOSweepSchema = _sweep_schema("PPOSweepSchema", PPOConfig)
+LfDSweepSchema = _sweep_schema("LfDSweepSchema", [f.name for f in dataclasses.fields(LfDConfig)])
+PPOSweepSchema = _sweep_schema("PPOSweepSchema", [f.name for f in dataclasses.fields(PPOConfig)])
 
 
 @dataclass
@@ -45,13 +53,14 @@ class SweepSchema:
 _TRAIN = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
 
 
-def _schema_of(name: str, config_cls, first: tuple = ()) -> type:
+def _schema_of(name: str, config_cls, first: tuple = (), extra=()) -> type:
     """A structured-config schema with ``config_cls``'s fields, types and defaults (the library
-    dataclass is the one place they are written); tuples become lists for OmegaConf."""
-    hints = typing.get_type_hints(config_cls)
+    dataclass is the one place they are written), then ``extra`` (field, class) pairs; tuples
+    become lists for OmegaConf."""
     fields = list(first)
-    for f in dataclasses.fields(config_cls):
-        t = hints[f.name]
+    pairs = [(f, config_cls) for f in dataclasses.fields(config_cls)] + list(extra)
+    for f, cls in pairs:
+        t = typing.get_type_hints(cls)[f.name]
         if typing.get_origin(t) is tuple:
             fields.append((f.name, list[typing.get_args(t)[0]],
                            field(default_factory=lambda d=f.default: list(d))))  # fmt: skip
@@ -116,8 +125,20 @@ class RunSchema:
 
 
 def register() -> None:
+    """Stores the schemas; ``lfd`` takes every registered method's own settings too (call it
+    again after ``guidance.register`` of a method with a config class of its own)."""
     cs = ConfigStore.instance()
-    cs.store(name="run_schema", node=RunSchema)
+    fields = _lfd_fields()
+    extra = [(f, cls) for f, cls in fields.values() if cls is not LfDConfig]
+    lfd = _schema_of("LfDSchema", LfDConfig, extra=extra)
+    sweep_lfd = _sweep_schema("LfDSweepSchema", list(fields))
+    sweep = dataclasses.make_dataclass("SweepSchema", [
+        ("lfd", sweep_lfd, field(default_factory=sweep_lfd)),
+        ("ppo", PPOSweepSchema, field(default_factory=PPOSweepSchema))])  # fmt: skip
+    run = dataclasses.make_dataclass("RunSchema", [
+        ("lfd", lfd, field(default_factory=lfd)),
+        ("sweep", sweep, field(default_factory=sweep))], bases=(RunSchema,))  # fmt: skip
+    cs.store(name="run_schema", node=run)
     # env/_schema: the typed env keys for every env file (make_demos and evaluate use env/ too)
     cs.store(group="env", name="_schema", node=EnvSchema)
 
@@ -150,8 +171,25 @@ def to_train_config(cfg: DictConfig) -> TrainConfig:
         num_eval_envs=c["num_eval_envs"],
         num_devices=c["num_devices"],
         ppo=PPOConfig(**ppo),
-        lfd=LfDConfig(**_known("lfd", c["lfd"], LfDConfig)),
+        lfd=_lfd_config(c["lfd"]),
     )
+
+
+def _lfd_config(values: dict) -> LfDConfig:
+    """The ``lfd`` node as its method's config class; a setting of another method's class
+    is refused unless left at its default."""
+    from demoppo_jax.config import lfd_config_class
+
+    method = values.get("method", LfDConfig.method)
+    cls = lfd_config_class(method)
+    own = {f.name for f in dataclasses.fields(cls)}
+    fields = _lfd_fields()
+    for name, v in values.items():
+        if name not in own and name in fields and v != fields[name][0].default:
+            owner = next(m for m, c in LFD_CONFIGS.items() if c is fields[name][1])
+            raise ConfigError(f"lfd.{name} is a setting of lfd.method={owner}, not of "
+                              f"lfd.method={method}")  # fmt: skip
+    return cls(**_known("lfd", {k: v for k, v in values.items() if k in own}, cls))
 
 
 def _known(group: str, values: dict, cls) -> dict:

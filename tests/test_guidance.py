@@ -129,7 +129,7 @@ def test_method_trains_in_one_compiled_chunk(method, reach_demos):
     trainer = make_train(dataclasses.replace(SMALL, lfd=lfd), demos=reach_demos)
     state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
     if method == "bc_init":
-        bc = np.asarray(state.bc_loss)
+        bc = np.asarray(state.guidance["bc_loss"])
         assert np.all(np.isnan(bc[0])) and bc[1, 1] < bc[1, 0]  # ratio-0 member: no BC
     for _ in range(2):
         state, m = trainer.chunk(state, trainer.demos)

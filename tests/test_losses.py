@@ -15,7 +15,8 @@ from brax.training.acme import running_statistics
 from demoppo_jax import losses
 from demoppo_jax.config import PPOConfig, TrainConfig
 from demoppo_jax.envs.wrappers import known_options
-from demoppo_jax.guidance.base import AuxBatch, weighted_loglik
+from demoppo_jax.guidance.base import AuxBatch
+from demoppo_jax.guidance.parts import weighted_loglik
 from demoppo_jax.networks import make_networks
 from demoppo_jax.train import make_train
 

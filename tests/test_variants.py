@@ -16,12 +16,12 @@ from hydra import compose, initialize_config_dir
 
 from demoppo_jax import demos as demos_io
 from demoppo_jax import guidance
-from demoppo_jax.config import ConfigError, LfDConfig, PPOConfig, TrainConfig
-from demoppo_jax.experiments import attribution, stats
+from demoppo_jax.config import ConfigError, LfDConfig, PPOConfig, TrainConfig, sweepable
+from demoppo_jax.experiments import attribution, schema, stats
 from demoppo_jax.experiments import report as rep
 from demoppo_jax.experiments import run as run_cli
 from demoppo_jax.experiments.schema import to_train_config
-from demoppo_jax.guidance.base import EpochContext, max_demo_frames
+from demoppo_jax.guidance.base import EpochContext, active_rows, knob, max_demo_frames
 from demoppo_jax.networks import make_networks
 from demoppo_jax.train import make_train
 
@@ -369,49 +369,148 @@ def test_in_loss_bc_tuning_allows_what_ppo_itself_stops_at():
     assert chosen["bcaux_loss_tuned"] == "bcaux_loss_a"
 
 
+@dataclasses.dataclass(frozen=True)
+class FirstFramesConfig(LfDConfig):
+    """The toy method's settings: its own fields beside LfDConfig's."""
+
+    first_n: int = 4  # the dataset's first frames that count
+    scale: float = sweepable(1.0)  # every counted frame's weight (may vary per run)
+
+    def validate(self, batch_size=None):
+        super().validate(batch_size)
+        if self.first_n < 1:
+            raise ConfigError(f"lfd.first_n must be >= 1, got {self.first_n}")
+
+
+class FirstN(guidance.Selection):
+    """The dataset's first ``first_n`` frames, in order (cycled), among the active rows."""
+
+    name = "first_n_test"
+
+    def __call__(self, cfg, networks, ctx, capacity):
+        idx = jnp.arange(capacity) % ctx.demos.obs.shape[0]
+        frames = jax.tree.map(lambda x: x[idx], ctx.demos)
+        active, n = active_rows(ctx.ratio, ctx.e_obs.shape[0], capacity)
+        mask = active * (jnp.arange(capacity) < cfg.first_n)
+        return guidance.Selected(frames=frames, active=active, n_active=n, mask=mask)
+
+
+class Scaled(guidance.Weight):
+    name = "scaled_test"
+
+    def __call__(self, cfg, networks, ctx, sel):
+        s = knob(cfg, ctx.hparams, "lfd.scale")  # traced when swept
+        return jnp.full(sel.mask.shape, s, jnp.float32), {"lfd/scale": s}
+
+
+class TanhLik(guidance.UpdateForm):
+    """In PPO's loss: -(1/|rows|) sum w tanh(log pi(a|s))."""
+
+    name = "tanh_test"
+
+    def term(self, aux, logp, clip_eps):
+        return -jnp.sum(aux.mask * aux.weight * jnp.tanh(logp)) / jnp.maximum(aux.mask.sum(), 1)
+
+
+class FirstFrames(guidance.Composition):
+    name, label = "first_frames_test", "First frames"
+    config_class = FirstFramesConfig
+    selection, weight, form = FirstN(), Scaled(), TanhLik()
+
+
 def test_a_method_defined_here_registers_and_trains_through_the_run_session(reach_demos, tmp_path):
-    """A guidance method written in this file (selection: the dataset's first frames; weight:
-    1; form and coefficient: lfd.term, lfd.coef) is registered, trained by the CLI's session with
-    a sweep over lfd.coef, and named by its label; no library file knows it."""
-    from demoppo_jax.guidance.base import AuxBatch, active_rows, demo_target
-
-    class FirstFrames(guidance.Guidance):
-        name, label = "first_frames_test", "First frames"
-
-        def batch(self, ctx):
-            idx = jnp.arange(self.capacity) % ctx.demos.obs.shape[0]
-            mask, n = active_rows(ctx.ratio, ctx.e_obs.shape[0], self.capacity)
-            raw = demo_target(self.cfg, self.networks, ctx.demos.action[idx], ctx.hparams)
-            aux = AuxBatch(obs=ctx.demos.obs[idx], raw_action=raw, mask=mask,
-                           weight=jnp.ones((self.capacity,), jnp.float32))  # fmt: skip
-            return aux, {"lfd/ratio": ctx.ratio, "lfd/sampled": n, "lfd/selected": n}
-
+    """A method written in this file from a Selection, a Weight and an UpdateForm of its own,
+    with its own config class, is registered and trained by the CLI's session with a sweep over
+    one of its own fields (lfd.scale), and named by its label; no library file knows it."""
     with pytest.raises(TypeError, match="a Guidance subclass"):
         guidance.register(object)
     guidance.register(FirstFrames)
     try:
+        schema.register()  # the CLI's lfd schema now takes lfd.first_n and lfd.scale
         with pytest.raises(ValueError, match="'first_frames_test' is already registered"):
             guidance.register(type("Other", (FirstFrames,), {}))
         path = tmp_path / "demos.npz"
         _save_reach_demos(reach_demos, path)
-        overrides = ["env=probe_reach", "preset=tiny", "logging.progress=false",
-                     "logging.tensorboard=false", "compilation_cache_dir=null", "total_steps=64",
-                     "epochs_per_chunk=2", "num_eval_envs=2", "lfd.ratio=0.5",
-                     "lfd.method=first_frames_test", "lfd.term=unclipped",
-                     "sweep.lfd.coef=[0.0,5.0]", f"lfd.demos={path}",
-                     f"logging.run_dir={tmp_path / 'run'}"]  # fmt: skip
+        base = [
+            "env=probe_reach",
+            "preset=tiny",
+            "logging.progress=false",
+            "logging.tensorboard=false",
+            "compilation_cache_dir=null",
+            "total_steps=64",
+            "epochs_per_chunk=2",
+            "num_eval_envs=2",
+            "lfd.ratio=0.5",
+            f"lfd.demos={path}",
+        ]
+        own = ["lfd.method=first_frames_test", "lfd.first_n=3", "sweep.lfd.scale=[0.0,5.0]",
+               f"logging.run_dir={tmp_path / 'run'}"]  # fmt: skip
         with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-            cfg = compose("config", overrides=overrides)
-            summary = run_cli.train(cfg, overrides=overrides)
+            cfg = compose("config", overrides=base + own)
+            assert isinstance(to_train_config(cfg).lfd, FirstFramesConfig)
+            summary = run_cli.train(cfg, overrides=base + own)
+            # its settings are its own: refused for another method, and checked by its class
+            with pytest.raises(
+                ConfigError,
+                match="lfd.first_n is a setting of lfd.method="
+                "first_frames_test, not of lfd.method=kmeans",
+            ):
+                to_train_config(compose("config", overrides=base + ["lfd.first_n=2"]))
+            bad = compose("config", overrides=base + ["lfd.method=first_frames_test",
+                                                      "lfd.first_n=0"])  # fmt: skip
+            with pytest.raises(ConfigError, match="lfd.first_n must be >= 1, got 0"):
+                to_train_config(bad).validate()
         assert summary["exit_code"] == 0
         rows = list(csv.DictReader((tmp_path / "run" / "metrics.csv").open()))
-        by_coef = {float(r["lfd.coef"]): r for r in rows if r["epoch"] == rows[-1]["epoch"]}
-        assert sorted(by_coef) == [0.0, 5.0]
-        assert all(float(r["lfd/selected"]) > 0 for r in by_coef.values())
-        # the method's term acts: with coef 0 the policy loss is PPO's alone
-        assert by_coef[0.0]["train/policy_loss"] != by_coef[5.0]["train/policy_loss"]
+        by_scale = {float(r["lfd.scale"]): r for r in rows if r["epoch"] == rows[-1]["epoch"]}
+        assert sorted(by_scale) == [0.0, 5.0]
+        for scale, r in by_scale.items():  # 3 of floor(0.5 x 32) active rows, weight = scale
+            assert float(r["lfd/selected"]) == 3 and float(r["lfd/sampled"]) == 16
+            assert float(r["lfd/dp_advantage"]) == scale == float(r["lfd/scale"])
+        # its form acts: 0 at weight 0; -5 mean tanh(log pi) > 0 (log pi < 0 at these stds)
+        assert float(by_scale[0.0]["lfd/loss"]) == 0.0 and float(by_scale[5.0]["lfd/loss"]) > 0
+        assert float(by_scale[5.0]["lfd/dp_logprob"]) < 0
         assert guidance.label("first_frames_test") == "First frames"
     finally:
-        guidance.METHODS.pop("first_frames_test", None)
+        guidance.unregister("first_frames_test")
+        schema.register()
     with pytest.raises(ConfigError, match="lfd.method must be one of"):
         guidance.validate(dataclasses.replace(BASE, lfd=LfDConfig(method="first_frames_test")))
+
+
+def test_a_checkpoint_of_the_earlier_state_layout_restores(reach_demos, tmp_path):
+    """A state saved when the separate form's Adam state and the BC losses were fields of their
+    own (``dp_opt_state``, ``bc_loss``) restores into ``TrainingState.guidance``."""
+    import orbax.checkpoint as ocp
+
+    from demoppo_jax import checkpoint as ckpt
+
+    cfg = dataclasses.replace(BASE, lfd=dataclasses.replace(BASE.lfd, bc_pretrain=True,
+                                                            bc_steps=2, bc_batch=4))  # fmt: skip
+    trainer = make_train(cfg, reach_demos)
+    state = jax.jit(trainer.init_runs)(trainer.run_keys(), trainer.run_ratios())
+    assert set(state.guidance) == {"separate", "bc_loss"}
+    items = {ckpt._legacy(k): v for k, v in ckpt._to_items(state).items()}
+    assert any(k.startswith(".dp_opt_state") for k in items) and ".bc_loss" in items
+    mngr = ckpt._manager(tmp_path)
+    mngr.save(2, args=ocp.args.Composite(state=ocp.args.StandardSave(items),
+                                         config=ocp.args.JsonSave(cfg.to_dict()),
+                                         progress=ocp.args.JsonSave({"epoch": 2})))  # fmt: skip
+    mngr.wait_until_finished()
+    mngr.close()
+    abstract = jax.eval_shape(trainer.init_runs, trainer.run_keys(), trainer.run_ratios())
+    got, progress, step = ckpt.restore(tmp_path, abstract)
+    assert step == 2 and progress == {"epoch": 2}
+    jax.tree.map(np.testing.assert_array_equal, got, state)
+
+
+def test_the_settings_options_are_registered_parts():
+    """Each built-in option of lfd.selection / lfd.advantage / lfd.term names a registered
+    part (a checkpoint stores an index into these options)."""
+    from demoppo_jax.config import CATEGORICAL
+    from demoppo_jax.guidance import parts
+
+    for key, registry in (("lfd.selection", parts.SELECTIONS), ("lfd.advantage", parts.WEIGHTS),
+                          ("lfd.term", parts.FORMS)):  # fmt: skip
+        assert set(CATEGORICAL[key]) <= set(registry), key
+        assert all(registry[n].name == n for n in CATEGORICAL[key])

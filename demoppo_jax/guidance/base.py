@@ -1,22 +1,20 @@
-"""The guidance seam: what every demonstration method receives and returns.
+"""What every demonstration method receives and returns, and the helpers its parts share.
 
 Each epoch the trainer hands a method an ``EpochContext`` (E, the normaliser, the critic, the
 key, the epoch, this run's settings) and gets back a fixed-shape ``AuxBatch`` of demo rows
-with a mask and per-row weights, plus metrics. ``losses.policy_loss`` evaluates those rows in
-the same forward pass as E's minibatch and adds the method's ``term``. A method may also
-``pretrain`` the policy before the first epoch (behaviour cloning).
+with a mask and per-row weights, plus metrics (``parts.Guidance``).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 from flax import struct
 
-from demoppo_jax.config import TERMS, LfDConfig
+from demoppo_jax.config import LfDConfig
 
 
 @struct.dataclass
@@ -125,40 +123,6 @@ def active_rows(ratio: jax.Array, n_e: int, capacity: int) -> tuple[jax.Array, j
     return (jnp.arange(capacity) < n_active).astype(jnp.float32), n_active
 
 
-def uniform_rows(cfg: LfDConfig, networks, capacity: int, ctx: EpochContext, weight, shown):
-    """The first floor(ratio * |E|) of ``capacity`` uniformly drawn demo frames, every one with
-    row weight ``weight`` (no selection): (AuxBatch, metrics; ``shown`` as lfd/weight)."""
-    d = sample_frames(ctx.key, cfg, ctx.demos, capacity)
-    mask, _ = active_rows(ctx.ratio, ctx.e_obs.shape[0], capacity)
-    raw = demo_target(cfg, networks, d.action, ctx.hparams)
-    aux = AuxBatch(obs=d.obs, raw_action=raw, weight=jnp.full((capacity,), weight, jnp.float32),
-                   mask=mask)  # fmt: skip
-    metrics = {"lfd/ratio": ctx.ratio, "lfd/sampled": jnp.sum(mask),
-               "lfd/selected": jnp.sum(mask), "lfd/weight": shown}  # fmt: skip
-    return aux, metrics
-
-
-def weighted_loglik(aux: AuxBatch, logp: jax.Array, form, clip_eps) -> tuple[jax.Array, jax.Array]:
-    """The aux rows' loss term in form ``form`` (``lfd.term``; a name or a traced index).
-
-    unclipped: -(1/|rows|) sum w log pi(a|s) (eq. 5 when w = A). clipped: PPO's clipped
-    surrogate on the rows, -(1/|rows|) sum min(r w, clip(r, 1 -+ eps) w), r = pi / pi_old; its
-    gradient at r = 1 equals the unclipped one's. separate: 0 here (its own steps follow PPO's,
-    ``Trainer._sgd``). Masked rows do not count; with none the term is exactly 0.
-    Returns (term, mean log-prob over the counted rows).
-    """
-    n = jnp.maximum(jnp.sum(aux.mask), 1.0)
-    terms = {
-        "unclipped": -jnp.sum(aux.mask * aux.weight * logp) / n,
-        "separate": jnp.zeros(()),
-    }
-    if aux.log_prob is not None:
-        r = jnp.exp(logp - aux.log_prob)
-        surr = jnp.minimum(r * aux.weight, jnp.clip(r, 1 - clip_eps, 1 + clip_eps) * aux.weight)
-        terms["clipped"] = -jnp.sum(aux.mask * surr) / n
-    return select_mode(form, TERMS, terms), jnp.sum(aux.mask * logp) / n
-
-
 def holdout_logprob(cfg: LfDConfig, networks, policy_params, normalizer, demos: DemoFrames,
                     hp: dict | None = None) -> jax.Array:  # fmt: skip
     """Mean log pi(a|s) over the held-out demo frames (NaN when none are held out)."""
@@ -191,32 +155,3 @@ def frames_from_dataset(dataset) -> DemoFrames:
         reward=jnp.asarray(dataset.reward, jnp.float32),
         terminated=jnp.asarray(dataset.terminated, jnp.float32),
     )
-
-
-class Guidance:
-    """A demonstration method. ``batch`` builds the epoch's aux rows (called only when
-    ``uses_batch``); ``term`` is their loss; ``pretrains`` says whether ``pretrain`` runs before
-    the first epoch. Every array shape is static; swept settings arrive traced in ``hparams``."""
-
-    name: ClassVar[str]
-    label: ClassVar[str]  # the method's name in tables, curves and the run log
-    uses_batch: ClassVar[bool] = True  # False: no aux rows in any epoch (plain PPO after init)
-
-    def __init__(self, cfg: LfDConfig, networks, capacity: int):
-        self.cfg, self.networks, self.capacity = cfg, networks, capacity
-
-    def pretrains(self) -> bool:
-        return self.cfg.bc_pretrain
-
-    def pretrain(self, key, policy_params, normalizer, demos: DemoFrames, hp: dict):
-        """Behaviour cloning before the first epoch: (policy params, normaliser, BC losses)."""
-        from demoppo_jax.guidance.bc import behaviour_cloning
-
-        return behaviour_cloning(key, self.cfg, self.networks, policy_params, normalizer, demos, hp)
-
-    def batch(self, ctx: EpochContext) -> tuple[AuxBatch, dict[str, jax.Array]]:
-        raise NotImplementedError
-
-    def term(self, aux: AuxBatch, logp: jax.Array, form, clip_eps):
-        """(loss term, mean log-prob of the counted rows) of the policy's ``logp`` of them."""
-        return weighted_loglik(aux, logp, form, clip_eps)

@@ -8,14 +8,8 @@ import jax.numpy as jnp
 import optax
 from brax.training.acme import running_statistics
 
-from demoppo_jax.guidance.base import (
-    EpochContext,
-    Guidance,
-    demo_target,
-    knob,
-    num_holdout,
-    uniform_rows,
-)
+from demoppo_jax.guidance.base import demo_target, knob, num_holdout
+from demoppo_jax.guidance.parts import Composition, EveryFrame, Guidance, Weight, _broadcast
 
 
 def bc_loss(networks, policy_params, normalizer, obs, raw_target) -> jax.Array:
@@ -61,13 +55,21 @@ class BCInit(Guidance):
         return True
 
 
-class BCAux(Guidance):
-    """``lfd.method=bc_aux``: PPO's loss plus lfd.coef * lfd.decay^epoch x the BC negative
-    log-likelihood of ``ratio * |E|`` uniformly drawn demo frames (no selection)."""
+class BCDecay(Weight):
+    """bc_aux's weight: decay^k at epoch k (logged as lfd/weight)."""
+
+    name = "bc_decay"
+
+    def __call__(self, cfg, networks, ctx, sel):
+        w = knob(cfg, ctx.hparams, "lfd.decay") ** ctx.epoch.astype(jnp.float32)
+        return _broadcast(w, sel.mask.shape[0]), {"lfd/weight": w}
+
+
+class BCAux(Composition):
+    """``lfd.method=bc_aux``: every sampled frame (no selection), weight lfd.decay^epoch, form
+    ``lfd.term`` (the ``bc_aux`` group: in PPO's loss, unclipped: PPO + a BC term)."""
 
     name = "bc_aux"
     label = "PPO + BC"
-
-    def batch(self, ctx: EpochContext):
-        w = knob(self.cfg, ctx.hparams, "lfd.decay") ** ctx.epoch.astype(jnp.float32)
-        return uniform_rows(self.cfg, self.networks, self.capacity, ctx, w, w)
+    selection = EveryFrame(draw_key=lambda key: key)
+    weight = BCDecay()

@@ -17,7 +17,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from demoppo_jax.guidance.base import EpochContext, Guidance, active_rows, knob, uniform_rows
+from demoppo_jax.guidance.base import EpochContext, knob
+from demoppo_jax.guidance.parts import Composition, EveryFrame, Weight, _broadcast, weight
 
 
 def dapg_weight(cfg, ctx: EpochContext) -> jax.Array:
@@ -27,15 +28,34 @@ def dapg_weight(cfg, ctx: EpochContext) -> jax.Array:
     return w * jnp.max(ctx.e_advantage) if cfg.dapg_weight == "paper" else w
 
 
-class DAPG(Guidance):
-    """``lfd.method=dapg``."""
+@weight
+class DAPGWeight(Weight):
+    """``lfd.advantage=dapg``: DAPG's w x |D_p| / |E|, so that the term's mean over D_p is
+    DAPG's sum over D per E frame."""
+
+    name = "dapg"
+    over = "selected"  # the rows the sum runs over: the selected ones, or every sampled one
+
+    def __call__(self, cfg, networks, ctx, sel):
+        w = dapg_weight(cfg, ctx)
+        n = jnp.sum(sel.mask) if self.over == "selected" else sel.n_active
+        return _broadcast(w * n / ctx.e_obs.shape[0], sel.mask.shape[0]), {}
+
+
+class DAPGRowWeight(DAPGWeight):
+    """DAPG's own method: over every sampled frame; logs w itself as lfd/weight."""
+
+    over = "sampled"
+
+    def __call__(self, cfg, networks, ctx, sel):
+        w, _ = super().__call__(cfg, networks, ctx, sel)
+        return w, {"lfd/weight": dapg_weight(cfg, ctx)}
+
+
+class DAPG(Composition):
+    """``lfd.method=dapg``: every sampled frame, DAPG's weight, form ``lfd.term``."""
 
     name = "dapg"
     label = "DAPG"  # how tables, curves and the logger name its runs
-
-    def batch(self, ctx: EpochContext):
-        cfg, n = self.cfg, ctx.e_obs.shape[0]
-        w = dapg_weight(cfg, ctx)
-        # the loss term is a mean over the counted rows: n_active / |E| makes it a sum / |E|
-        _, n_active = active_rows(ctx.ratio, n, self.capacity)
-        return uniform_rows(cfg, self.networks, self.capacity, ctx, w * n_active / n, w)
+    selection = EveryFrame(draw_key=lambda key: key)
+    weight = DAPGRowWeight()

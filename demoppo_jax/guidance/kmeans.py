@@ -15,21 +15,8 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from demoppo_jax.config import ADVANTAGES, SELECTIONS
-from demoppo_jax.gae import td_error
-from demoppo_jax.guidance.base import (
-    AuxBatch,
-    DemoFrames,
-    EpochContext,
-    Guidance,
-    active_rows,
-    demo_target,
-    holdout_mismatch,
-    knob,
-    sample_frames,
-    select_mode,
-)
-from demoppo_jax.guidance.dapg import dapg_weight
+from demoppo_jax.guidance.base import DemoFrames, active_rows, knob, sample_frames
+from demoppo_jax.guidance.parts import Composition, Selected, Selection, selection
 
 
 @struct.dataclass
@@ -132,7 +119,7 @@ def _threshold(cfg, own_dist: jax.Array, hp: dict | None) -> jax.Array:
 
 
 @struct.dataclass
-class Selection:
+class DpSelection:
     """One epoch's D_p selection (``select_dp``): what K-means saw, its fits, H, the sampled
     demo frames, their distances and the D_p mask. Arrays over frames have ``capacity`` rows."""
 
@@ -153,7 +140,7 @@ class Selection:
 
 def select_dp(cfg, normalize, key: jax.Array, e_obs: jax.Array, e_action: jax.Array,
               demos: DemoFrames, ratio, capacity: int, hp: dict | None = None):  # fmt: skip
-    """The paper's D_p selection on one batch E, a ``Selection`` (``KMeansGuidance.batch``
+    """The paper's D_p selection on one batch E, a ``DpSelection`` (``KMeansFilter``
     calls this).
 
     K-means over (a subsample of at most ``lfd.kmeans_max_points`` of) E's observations,
@@ -186,86 +173,37 @@ def select_dp(cfg, normalize, key: jax.Array, e_obs: jax.Array, e_action: jax.Ar
     dist_obs = nearest_distance(normalize(d.obs), ko.centroids)
     dist_act = nearest_distance(d.action, ka.centroids)
     mask = active * ((dist_obs <= h_obs) & (dist_act <= h_act)).astype(jnp.float32)
-    return Selection(x_obs, x_act, ko, ka, h_obs, h_act, d, dist_obs, dist_act, active, n_active,
+    return DpSelection(x_obs, x_act, ko, ka, h_obs, h_act, d, dist_obs, dist_act, active, n_active,
                      mask, m)  # fmt: skip
 
 
-def _static(mode, name: str) -> bool:
-    """Whether a setting (a static name, or a traced index when swept) is statically ``name``."""
-    return isinstance(mode, str) and mode == name
+@selection
+class KMeansFilter(Selection):
+    """The paper's: a sampled frame counts when both its distances, to E's nearest observation
+    centroid and to its nearest action centroid, are within H (``select_dp``). Logs K-means's
+    inertia, iterations and H."""
+
+    name = "kmeans"
+
+    def __call__(self, cfg, networks, ctx, capacity):
+        sel = select_dp(cfg, lambda x: networks.normalize(ctx.normalizer, x), ctx.key, ctx.e_obs,
+                        ctx.e_action, ctx.demos, ctx.ratio, capacity, ctx.hparams)  # fmt: skip
+        ko, ka, m = sel.obs_kmeans, sel.act_kmeans, sel.num_points
+        metrics = {
+            "lfd/obs_inertia": ko.inertia / m,
+            "lfd/act_inertia": ka.inertia / m,
+            "lfd/obs_kmeans_iters": ko.iterations.astype(jnp.float32),
+            "lfd/act_kmeans_iters": ka.iterations.astype(jnp.float32),
+            "lfd/obs_threshold": sel.obs_threshold,
+            "lfd/act_threshold": sel.act_threshold,
+        }
+        return Selected(frames=sel.frames, active=sel.active, n_active=sel.n_active,
+                        mask=sel.mask, metrics=metrics)  # fmt: skip
 
 
-def frame_weights(cfg, net, ctx: EpochContext, d: DemoFrames, n_sel: jax.Array) -> jax.Array:
-    """Each sampled frame's weight in the D_p term (``lfd.advantage``, ``ADVANTAGES``).
-
-    td: the frame's one-step TD error under the critic, standardised with E's own (same critic),
-    so A > 0 means "better than the agent's average transition" (GAE statistics would mix a
-    multi-step estimator into a one-step one and flip the sign while the critic is untrained);
-    td_positive: max(td, 0); constant: c; decayed: c decay^k (bc_aux's); dapg: lambda0
-    lambda1^k (x E's largest advantage when dapg_weight=paper) x |D_p| / |E|, so that the mean
-    over D_p is DAPG's sum over D per E frame; adaptive: c min(1, z^2), z^2 the held-out frames'
-    mismatch (``holdout_mismatch``): the term fades as the policy reproduces them.
-    c = advantage_constant, k the epoch.
-    """
-    hp, cap = ctx.hparams, d.obs.shape[0]
-    mode, c = knob(cfg, hp, "lfd.advantage"), knob(cfg, hp, "lfd.advantage_constant")
-    k = ctx.epoch.astype(jnp.float32)
-    traced = not isinstance(mode, str)
-    w = {"constant": c}
-    if traced or mode in ("td", "td_positive"):
-        v = net.value_apply(ctx.value_params, ctx.normalizer, d.obs)
-        v_next = net.value_apply(ctx.value_params, ctx.normalizer, d.next_obs)
-        td = td_error(d.reward * ctx.reward_scaling, v, v_next, d.terminated, ctx.gamma)
-        w["td"] = (td - jnp.mean(ctx.e_td)) / (jnp.std(ctx.e_td) + 1e-8)
-        w["td_positive"] = jnp.maximum(w["td"], 0.0)
-    if traced or mode == "decayed":
-        w["decayed"] = c * knob(cfg, hp, "lfd.decay") ** k
-    if traced or mode == "dapg":
-        w["dapg"] = dapg_weight(cfg, ctx) * n_sel / ctx.e_obs.shape[0]
-    if traced or mode == "adaptive":
-        z2 = holdout_mismatch(cfg, net, ctx.policy_params, ctx.normalizer, ctx.demos, hp)
-        w["adaptive"] = c * jnp.minimum(z2, 1.0)
-    w = {name: jnp.broadcast_to(jnp.asarray(x, jnp.float32), (cap,)) for name, x in w.items()}
-    return jax.lax.stop_gradient(select_mode(mode, ADVANTAGES, w))
-
-
-class KMeansGuidance(Guidance):
-    """``lfd.method=kmeans``: the paper's D_p selection (or none: ``lfd.selection``), rows
-    weighted by ``frame_weights``."""
+class KMeansGuidance(Composition):
+    """``lfd.method=kmeans``: selection ``lfd.selection`` (the paper's K-means filter, or
+    none), weight ``lfd.advantage``, form ``lfd.term``."""
 
     name = "kmeans"
     label = "DemoPPO"  # how tables, curves and the logger name its runs
-
-    def batch(self, ctx: EpochContext):
-        """D_p of one epoch: the sampled frames, the selection's mask, their weights."""
-        cfg, net, hp, cap = self.cfg, self.networks, ctx.hparams, self.capacity
-        selection = knob(cfg, hp, "lfd.selection")
-        metrics = {"lfd/ratio": ctx.ratio}
-        if _static(selection, "none"):  # no K-means: every sampled frame (select_dp's draw)
-            d = sample_frames(jax.random.split(ctx.key, 4)[3], cfg, ctx.demos, cap)
-            mask, n_active = active_rows(ctx.ratio, ctx.e_obs.shape[0], cap)
-        else:
-            sel = select_dp(cfg, lambda x: net.normalize(ctx.normalizer, x), ctx.key, ctx.e_obs,
-                            ctx.e_action, ctx.demos, ctx.ratio, cap, hp)  # fmt: skip
-            d, mask, n_active, m = sel.frames, sel.mask, sel.n_active, sel.num_points
-            if not _static(selection, "kmeans"):  # swept: none keeps every active frame
-                mask = jnp.where(selection == SELECTIONS.index("none"), sel.active, mask)
-            ko, ka = sel.obs_kmeans, sel.act_kmeans
-            metrics.update({
-                "lfd/obs_inertia": ko.inertia / m,
-                "lfd/act_inertia": ka.inertia / m,
-                "lfd/obs_kmeans_iters": ko.iterations.astype(jnp.float32),
-                "lfd/act_kmeans_iters": ka.iterations.astype(jnp.float32),
-                "lfd/obs_threshold": sel.obs_threshold,
-                "lfd/act_threshold": sel.act_threshold,
-            })  # fmt: skip
-        n_sel = jnp.sum(mask)
-        adv = frame_weights(cfg, net, ctx, d, n_sel)
-        metrics.update({
-            "lfd/sampled": n_active,
-            "lfd/selected": n_sel,
-            "lfd/selected_frac": n_sel / jnp.maximum(n_active, 1.0),
-            "lfd/dp_advantage": jnp.sum(mask * adv) / jnp.maximum(n_sel, 1.0),
-        })  # fmt: skip
-        raw = demo_target(cfg, net, d.action, hp)  # selection used the actions as recorded
-        return AuxBatch(obs=d.obs, raw_action=raw, weight=adv, mask=mask), metrics

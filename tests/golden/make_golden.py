@@ -14,6 +14,7 @@ from pathlib import Path
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE.parent.parent))
 
+import tests.conftest  # noqa: E402, F401 - the suite's XLA flags, set before any backend starts
 from tests.golden.cases import CASES, run_case  # noqa: E402
 
 if __name__ == "__main__":
