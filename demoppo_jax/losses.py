@@ -4,12 +4,14 @@ normaliser, data)."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import jax
 import jax.numpy as jnp
 from flax import struct
 
-from demoppo_jax.guidance.base import AuxBatch
+if TYPE_CHECKING:  # the demo rows' type; the guidance package imports this module
+    from demoppo_jax.guidance.base import AuxBatch
 
 
 @struct.dataclass
@@ -40,8 +42,8 @@ def policy_loss(
     aux_term: Callable | None = None,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Clipped-surrogate PPO loss on E, minus the entropy bonus, plus ``lfd_coef`` x the
-    guidance method's ``aux_term(aux, logp, lfd_form, clip_eps)`` on its demo rows (default:
-    the built-in forms, ``parts.weighted_loglik``)."""
+    guidance method's ``aux_term(aux, logp, lfd_form, clip_eps)`` on its demo rows (the
+    method's ``term``; ``parts.weighted_loglik`` for the built-in forms)."""
     n = batch.obs.shape[0]
     if aux is None:
         mean, log_std = networks.dist_params(policy_params, normalizer, batch.obs)
@@ -70,7 +72,7 @@ def policy_loss(
     }
     if aux is not None:
         if aux_term is None:
-            from demoppo_jax.guidance.parts import weighted_loglik as aux_term
+            raise ValueError("demo rows need their term: aux_term=<the method's term>")
         term, dp_logp = aux_term(aux, aux_logp, lfd_form, clip_eps)
         loss = loss + lfd_coef * term
         metrics["lfd/loss"] = term

@@ -13,6 +13,7 @@ from demoppo_jax.config import ConfigError, LfDConfig, PPOConfig, TrainConfig
 from demoppo_jax.guidance import base
 from demoppo_jax.guidance.base import DemoFrames, EpochContext
 from demoppo_jax.guidance.kmeans import KMeansGuidance
+from demoppo_jax.guidance.parts import weighted_loglik
 from demoppo_jax.networks import make_networks
 from demoppo_jax.train import make_train
 
@@ -118,7 +119,7 @@ def test_far_demos_select_nothing_and_loss_is_ppo(setup, cross_program):
         advantage=jnp.asarray(rng.normal(size=(N,)), jnp.float32),
         target=jnp.zeros((N,)),
     )
-    kw = dict(networks=net, clip_eps=0.2, entropy_coef=0.0, lfd_coef=1.0)
+    kw = dict(networks=net, clip_eps=0.2, entropy_coef=0.0, lfd_coef=1.0, aux_term=weighted_loglik)
     loss_dp, m_dp = jax.jit(lambda d: losses.policy_loss(pp, norm, batch, d, **kw))(dp)
     loss_ppo, m_ppo = jax.jit(lambda: losses.policy_loss(pp, norm, batch, None, **kw))()
     np.testing.assert_allclose(loss_dp, loss_ppo, **cross_program)

@@ -35,6 +35,7 @@ def _jit_policy_loss(net, clip_eps, entropy_coef, lfd_coef=1.0):
         clip_eps=clip_eps,
         entropy_coef=entropy_coef,
         lfd_coef=lfd_coef,
+        aux_term=weighted_loglik,
     )
     return jax.jit(fn)
 
@@ -173,7 +174,12 @@ def test_policy_loss_with_dp_is_ppo_plus_lfd_term():
     net, pp, norm, dp, batch = _tiny_net_and_data([1.0, 0.0, 1.0, 1.0, 0.0, 1.0])
     coef = 0.7
     ploss = functools.partial(
-        losses.policy_loss, networks=net, clip_eps=0.2, entropy_coef=0.01, lfd_coef=coef
+        losses.policy_loss,
+        networks=net,
+        clip_eps=0.2,
+        entropy_coef=0.01,
+        lfd_coef=coef,
+        aux_term=weighted_loglik,
     )
 
     def apart(p):

@@ -275,6 +275,38 @@ def test_config_imports_nothing_from_guidance():
     assert not [m for m in imported if m.startswith("demoppo_jax")], imported
 
 
+def test_the_library_import_graph_has_no_circle():
+    """Module-level imports between demoppo_jax's modules (a package counts as its
+    __init__, which importing any of its modules runs) form no cycle; imports inside functions
+    or under TYPE_CHECKING do not count."""
+    import ast
+    import graphlib
+
+    import demoppo_jax
+
+    root = Path(demoppo_jax.__file__).parent
+    modules = {".".join(("demoppo_jax", *p.relative_to(root).with_suffix("").parts))
+               .removesuffix(".__init__"): p for p in root.rglob("*.py")}  # fmt: skip
+
+    def deps(name: str, path: Path) -> set[str]:
+        # a module's own packages are already importing when it runs: no edge to them
+        own = {".".join(name.split(".")[:i]) for i in range(1, name.count(".") + 1)}
+        out = set()
+        for node in ast.parse(path.read_text()).body:  # module level only
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            for n in names:  # importing a.b.c runs the package a.b's __init__ first
+                parts = n.split(".")
+                out |= {".".join(parts[:i]) for i in range(2, len(parts) + 1)} & modules.keys()
+        return out - own
+
+    graph = {m: deps(m, p) - {m} for m, p in modules.items()}
+    graphlib.TopologicalSorter(graph).prepare()  # raises CycleError naming the circle
+
+
 def test_brax_maintenance_warning_is_filtered():
     import warnings
 
