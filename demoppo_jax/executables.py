@@ -16,6 +16,7 @@ import hashlib
 import os
 import pickle
 import re
+import threading
 import warnings
 from collections.abc import Callable
 from importlib import metadata
@@ -27,6 +28,7 @@ import numpy as np
 
 _DIR: Path | None = None
 COUNTS = {"loaded": 0, "stored": 0}  # this process's executables read from / written to disk
+_COUNTING = threading.Lock()  # COUNTS may grow in threads (compile_ahead)
 _PACKAGES = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "brax", "flax", "optax")
 _IGNORED_CONFIG = ("cache", "log", "dump", "traceback", "pprint", "explain")
 
@@ -109,7 +111,7 @@ def _signature(args) -> str | None:
     for x in leaves:
         if isinstance(x, jax.core.Tracer):
             return None
-        a = jax.typeof(x)
+        a = x if isinstance(x, jax.ShapeDtypeStruct) else jax.typeof(x)
         avals.append((a.shape, str(a.dtype), getattr(a, "weak_type", False)))
     return repr((_tree(tree), avals))
 
@@ -129,23 +131,60 @@ def _prepare_load() -> bool:
     return True
 
 
+_AFRESH = threading.local()  # .on: this thread compiles without JAX's persistent cache
+
+
+def _bypass_cache_in_afresh_threads() -> bool:
+    """Makes JAX's persistent cache look unused to a thread inside ``_compile_afresh`` only,
+    other threads' compiles reading and writing it as before (JAX asks
+    ``compilation_cache.is_cache_used`` for every compile). False where this JAX lacks it."""
+    try:
+        from jax._src import compilation_cache as jcc
+    except ImportError:
+        return False
+    used = getattr(jcc, "is_cache_used", None)
+    if used is None:
+        return False
+    if not getattr(used, "bypassed_in_afresh", False):
+
+        def is_cache_used(backend):
+            return False if getattr(_AFRESH, "on", False) else used(backend)
+
+        is_cache_used.bypassed_in_afresh = True
+        jcc.is_cache_used = is_cache_used
+    return True
+
+
+_GLOBAL_AFRESH = threading.Lock()  # where the bypass is missing: one compile afresh at a time
+
+
 def _compile_afresh(lowered):
     """Compiles without JAX's persistent cache: a CPU executable that came from that cache
-    serialises without its kernels (loading it fails: "Function ..._fusion not found")."""
-    from jax.experimental.compilation_cache import compilation_cache as cc
+    serialises without its kernels (loading it fails: "Function ..._fusion not found"). Only
+    this thread's compile skips the cache (programs may compile in threads, ``compile_ahead``)."""
     from jax.extend.backend import clear_in_memory_compilation_cache
 
-    was = jax.config.jax_enable_compilation_cache
-    jax.config.update("jax_enable_compilation_cache", False)
-    cc.reset_cache()  # the cache decides once whether it is used; make it look again
     # this process may already hold the program from that cache (an earlier compile of the
     # same lowering): skip JAX's in-memory copies too ({} options: not the lowering's own)
-    clear_in_memory_compilation_cache()
-    try:
-        return lowered.compile(compiler_options={})
-    finally:
-        jax.config.update("jax_enable_compilation_cache", was)
-        cc.reset_cache()
+    if _bypass_cache_in_afresh_threads():
+        _AFRESH.on = True
+        try:
+            clear_in_memory_compilation_cache()
+            return lowered.compile(compiler_options={})
+        finally:
+            _AFRESH.on = False
+    from jax.experimental.compilation_cache import compilation_cache as cc
+
+    with _GLOBAL_AFRESH:
+        was = jax.config.jax_enable_compilation_cache
+        jax.config.update("jax_enable_compilation_cache", False)
+        cc.reset_cache()  # the cache decides once whether it is used; make it look again
+        clear_in_memory_compilation_cache()
+        try:
+            return lowered.compile(compiler_options={})
+        finally:
+            jax.config.update("jax_enable_compilation_cache", was)
+            cc.reset_cache()
 
 
 class Stored:
@@ -154,13 +193,43 @@ class Stored:
     Calls with tracers (``jax.eval_shape``, an enclosing ``jit``) go to ``nested`` (the same
     function jitted without top-level-only settings such as ``compiler_options``; default
     ``jitted``), calls while the store is off to ``jitted``; ``lower`` is the jitted function's;
-    ``_cache_size()`` counts both kinds of programs.
+    ``_cache_size()`` counts both kinds of programs; ``compile_ahead`` compiles one in a thread.
     """
 
     def __init__(self, jitted: Callable, name: str, fingerprint: str, nested=None):
         self.jitted, self.name, self.fingerprint = jitted, name, fingerprint
         self.nested = jitted if nested is None else nested
         self._compiled: dict[str, Any] = {}
+        self._ahead: threading.Thread | None = None
+
+    def compile_ahead(self, *args) -> threading.Thread | None:
+        """Lowers here the program for ``args`` (arrays, or ``jax.ShapeDtypeStruct``s standing
+        for uncommitted arrays) and starts its XLA compile in a thread, beside this thread's
+        work: a call with such arguments waits for it, then runs at once. Returns the thread;
+        None when there is nothing to compile (a stored program: its call loads it). An error
+        there is left to that call, which compiles as usual."""
+        sig = None if _DIR is None else _signature(args)
+        if _DIR is not None and (sig is None or sig in self._compiled or self._stored(sig)):
+            return None
+        self._wait()
+        lowered = self.jitted.lower(*args)
+
+        def work():
+            try:  # without the store, JAX's in-memory caches keep the compiled program
+                compiled = lowered.compile() if sig is None else self._compile(lowered, sig)
+            except Exception:  # noqa: BLE001 - the call compiles again and raises it
+                return
+            if sig is not None:
+                self._compiled[sig] = compiled
+
+        self._ahead = threading.Thread(target=work, name=f"compile-{self.name}", daemon=True)
+        self._ahead.start()
+        return self._ahead
+
+    def _wait(self) -> None:
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None:
+            ahead.join()
 
     def lower(self, *args, **kwargs):
         return self.jitted.lower(*args, **kwargs)
@@ -173,12 +242,16 @@ class Stored:
     def __call__(self, *args):
         if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(args)):
             return self.nested(*args)
+        if self._ahead is not None:
+            self._wait()
         program = self._program(args)
         return self.jitted(*args) if program is None else program(*args)
 
     def out_shapes(self, *args):
         """The outputs' shapes and dtypes (``jax.ShapeDtypeStruct``, no sharding) from the
         stored program for ``args``, without tracing; None when none is stored."""
+        if self._ahead is not None:
+            self._wait()
         program = self._program(args, compile_missing=False)
         if program is None:
             return None
@@ -191,7 +264,7 @@ class Stored:
         if sig is None:
             return None
         if sig not in self._compiled:
-            if not compile_missing and not (self._path(sig).exists() and _prepare_load()):
+            if not compile_missing and not self._stored(sig):
                 return None
             self._compiled[sig] = self._load_or_compile(sig, args)
         return self._compiled[sig]
@@ -200,11 +273,14 @@ class Stored:
         key = "\n".join((self.name, self.fingerprint, sig, _environment()))
         return _DIR / f"{self.name}-{hashlib.sha256(key.encode()).hexdigest()[:32]}.pkl"
 
+    def _stored(self, sig: str) -> bool:
+        return self._path(sig).exists() and _prepare_load()
+
     def _load_or_compile(self, sig: str, args):
         from jax.experimental import serialize_executable as se
 
         path = self._path(sig)
-        if path.exists() and _prepare_load():
+        if self._stored(sig):
             try:
                 with open(path, "rb") as f:
                     compiled = se.deserialize_and_load(*pickle.load(f))
@@ -212,7 +288,12 @@ class Stored:
                 return compiled
             except Exception as e:  # a corrupt or foreign file: compile afresh, replace it
                 warnings.warn(f"ignoring the stored executable {path}: {e!r}", stacklevel=3)
-        lowered = self.jitted.lower(*args)
+        return self._compile(self.jitted.lower(*args), sig)
+
+    def _compile(self, lowered, sig: str):
+        """Compiles ``lowered`` and stores the executable (where it can be)."""
+        from jax.experimental import serialize_executable as se
+
         if "callback" in lowered.as_text():  # a host callback's Python function is not stored
             return lowered.compile()
         compiled = _compile_afresh(lowered)
@@ -220,12 +301,14 @@ class Stored:
             blob = pickle.dumps(se.serialize(compiled))
         except Exception:  # this program cannot be serialised: it is compiled each start
             return compiled
+        path = self._path(sig)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_bytes(blob)
             os.replace(tmp, path)
-            COUNTS["stored"] += 1
+            with _COUNTING:
+                COUNTS["stored"] += 1
         except OSError as e:
-            warnings.warn(f"could not store the executable {path}: {e}", stacklevel=3)
+            warnings.warn(f"could not store the executable {path}: {e}", stacklevel=4)
         return compiled

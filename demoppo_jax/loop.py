@@ -86,6 +86,7 @@ def run_chunks(
     called for the bad chunk, so every run's metrics and the caller's last checkpoint stay at
     the last good chunk; the healthy runs are not continued alone (their results so far are
     kept intact, and resuming after a fix continues every run from the last good checkpoint).
+    The eval program compiles in a thread beside the first chunk (``evaluate.compile_ahead``).
     """
     import time
 
@@ -93,24 +94,31 @@ def run_chunks(
     total = cfg.num_epochs // cfg.chunk_epochs if num_chunks is None else num_chunks
     results = []
     eval_key = jax.random.PRNGKey(EVAL_SEED + cfg.seed)
-    for c in range(start_chunk, total):
-        t0 = time.perf_counter()
-        new_state, m = trainer.chunk(state, trainer.demos)
-        m = jax.device_get(m)
-        err = first_nonfinite(m, c * cfg.chunk_epochs, cfg)
-        if err is not None:
-            raise err
-        ev = {}
-        if cfg.num_eval_envs > 0:
-            ev = jax.device_get(trainer.evaluate(new_state, jax.random.fold_in(eval_key, c)))
-        state = new_state
-        epoch_end = (c + 1) * cfg.chunk_epochs
-        res = ChunkResult(
-            c, epoch_end, epoch_end * cfg.steps_per_epoch, m, ev, time.perf_counter() - t0
-        )
-        results.append(res)
-        if on_chunk is not None:
-            on_chunk(res, state)
-        if should_stop is not None and should_stop():
-            break
+    ahead = None  # the eval program, compiled in a thread beside the first chunk (or earlier)
+    if cfg.num_eval_envs > 0 and start_chunk < total and hasattr(trainer.evaluate, "compile_ahead"):
+        ahead = trainer.evaluate.compile_ahead(state)
+    try:
+        for c in range(start_chunk, total):
+            t0 = time.perf_counter()
+            new_state, m = trainer.chunk(state, trainer.demos)
+            m = jax.device_get(m)
+            err = first_nonfinite(m, c * cfg.chunk_epochs, cfg)
+            if err is not None:
+                raise err
+            ev = {}
+            if cfg.num_eval_envs > 0:
+                ev = jax.device_get(trainer.evaluate(new_state, jax.random.fold_in(eval_key, c)))
+            state = new_state
+            epoch_end = (c + 1) * cfg.chunk_epochs
+            res = ChunkResult(
+                c, epoch_end, epoch_end * cfg.steps_per_epoch, m, ev, time.perf_counter() - t0
+            )
+            results.append(res)
+            if on_chunk is not None:
+                on_chunk(res, state)
+            if should_stop is not None and should_stop():
+                break
+    finally:
+        if ahead is not None:  # no compiling thread outlives the loop (an error in chunk 0)
+            ahead.join()
     return state, results

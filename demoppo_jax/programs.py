@@ -35,6 +35,14 @@ def _cheap_compile() -> dict | None:
     return known_options(CHEAP_CPU_COMPILE) if jax.default_backend() == "cpu" else None
 
 
+def _abstract(x) -> jax.ShapeDtypeStruct:
+    """An array's shape, dtype and weak type (its sharding only where it is committed: what a
+    lowering for it must know to be the one a call of the array reuses)."""
+    a = jax.typeof(x)
+    sharding = x.sharding if getattr(x, "committed", False) else None
+    return jax.ShapeDtypeStruct(a.shape, a.dtype, weak_type=a.weak_type, sharding=sharding)
+
+
 def _jit_pair(fn, options: dict | None, **jit_kw):
     """(jit(fn) compiled with ``options``, the plain jit for nested calls, where compile options
     cannot go; None when there are no options: two equal jits would share one cache)."""
@@ -174,6 +182,12 @@ class Programs(PPO):
 
         return jax.jit(fn)
 
+    def _reset_shapes(self, keys):
+        """The shared reset program's output shapes for reset keys [R, M, 2] (shapes): from
+        the stored program where there is one (no MJX trace), else traced."""
+        out = self.resets.out_shapes(keys)
+        return jax.eval_shape(self.resets, keys) if out is None else out
+
     def chunk_pools(self, ts: TrainingState):
         """The reset-pool refreshes of a chunk starting from ``ts`` (batched), from the shared
         reset program: (next ``reset_rng`` [R, n, N, 2], states in pieces [R, 2N, ...])."""
@@ -245,6 +259,51 @@ class Programs(PPO):
                     return out
         return jax.eval_shape(self.init_runs, keys, ratios)
 
+    def compile_ahead(self, ts=None, evaluate: bool = True) -> list:
+        """Lowers the programs that a first chunk from states shaped as ``ts`` (default:
+        ``abstract_state()``) runs, the chunk and (``evaluate``, ``num_eval_envs`` > 0) the eval
+        program, and compiles each in its own thread, while this one goes on (initialising the
+        runs): each program's call waits for its thread. The threads (none with a mesh)."""
+        if self.mesh is not None:
+            return []
+        ts = self.abstract_state() if ts is None else ts
+        threads = [self.chunk.compile_ahead(ts, self.demos)]
+        if evaluate and self.config.num_eval_envs > 0:
+            threads.append(self.evaluate.compile_ahead(ts))
+        return [t for t in threads if t is not None]
+
+    def init_runs_ahead(self, keys: jax.Array, ratios: jax.Array, hparams=None):
+        """``init_runs(keys, ratios, hparams)``, and meanwhile the first chunk's programs: init
+        runs in a thread while this one lowers them (``compile_ahead``, from the abstract
+        state); their XLA compiles then run in threads of their own, beside init's, and their
+        calls wait for them. The state, as ``init_runs`` gives it."""
+        if self.mesh is not None:
+            return self.init_runs(keys, ratios, hparams)
+        import threading
+
+        abstract = self.abstract_state()  # traces init here: the thread reuses the trace
+        out = {}
+
+        def init():
+            try:
+                out["state"] = jax.block_until_ready(self.init_runs(keys, ratios, hparams))
+            except BaseException as e:  # noqa: BLE001 - raised in the caller's thread
+                out["error"] = e
+
+        thread = threading.Thread(target=init, name="init-runs", daemon=True)
+        thread.start()
+        try:
+            ahead = self.compile_ahead(abstract)
+        except Exception:  # noqa: BLE001 - then the calls compile (and raise) as usual
+            ahead = []
+        finally:
+            thread.join()
+        if "error" in out:
+            for t in ahead:  # no compiling thread outlives a failed start
+                t.join()
+            raise out["error"]
+        return out["state"]
+
     def train_runs(self):
         """Trains every run (seeds x ratios) to the end in one program: (state, metrics [R, E])."""
         state = self.init_runs(self.run_keys(), self.run_ratios())
@@ -294,7 +353,21 @@ class Programs(PPO):
             program, a = args(ts, demos)
             return program.lower(*a)
 
-        chunk.lower, chunk.args = lower, args
+        def compile_ahead(ts, demos):
+            """Lowers the program that a chunk from states shaped as ``ts`` (arrays or their
+            ``jax.ShapeDtypeStruct``s, not read after this returns) runs, and compiles it in a
+            thread: the next such chunk call waits for it. The thread; None with a mesh or where
+            there is nothing to compile."""
+            if self.mesh is not None:
+                return None
+            shapes = jax.tree.map(_abstract, ts)
+            if not self._pools_outside(shapes):
+                return inside.compile_ahead(shapes, demos)
+            rngs, keys = jax.eval_shape(self._pool_keys, shapes.env_state.info["reset_rng"])
+            pieces = tuple(self._reset_shapes(k) for k in keys)
+            return outside.compile_ahead(shapes, demos, rngs, pieces)
+
+        chunk.lower, chunk.args, chunk.compile_ahead = lower, args, compile_ahead
         chunk._cache_size = lambda: sum(p._cache_size() for p in (inside, outside) if p)
         return chunk
 
@@ -316,8 +389,27 @@ class Programs(PPO):
         def evaluate(ts, key):
             return jitted(*args(ts, key))
 
+        started = {}  # the threads of compile_ahead, by the states' shapes
+
+        def compile_ahead(ts):
+            """Lowers the eval program for states shaped as ``ts`` (arrays or their
+            ``jax.ShapeDtypeStruct``s, not read after this returns) and compiles it in a
+            thread: the next ``evaluate`` of such a state waits for it, then runs at once
+            (``Stored.compile_ahead``). The thread (the one started for these shapes before, if
+            any); None with a mesh or where there is nothing to compile."""
+            if self.mesh is not None:
+                return None
+            shapes = jax.tree.map(_abstract, ts)
+            sig = executables._signature(shapes)
+            if sig not in started:
+                keys, episode_keys = jax.eval_shape(self._eval_keys, jax.random.PRNGKey(0))
+                initial = self._reset_shapes(jax.eval_shape(self._initial_keys, episode_keys))
+                started[sig] = jitted.compile_ahead(shapes, keys, initial)
+            return started[sig]
+
         evaluate.stored = jitted
         evaluate.lower = lambda ts, key: jitted.lower(*args(ts, key))
+        evaluate.compile_ahead = compile_ahead
         return evaluate
 
     def _with_env_options(self, fn, name: str, eval_envs=False, **jit_kw) -> executables.Stored:

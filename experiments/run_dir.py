@@ -194,10 +194,11 @@ class RunDirSteps:
         print(f"run directory: {run_dir.absolute()}")
 
     def init_state(self) -> None:
-        """A fresh state (unless restored), with the init_from= networks if any."""
+        """A fresh state (unless restored), with the init_from= networks if any. The first
+        chunk's programs compile beside init, in threads (``init_runs_ahead``)."""
         trainer, warm, info = self.trainer, self.warm, self.warm_info
         if not self.cfg.resume:
-            self.state = trainer.init_runs(trainer.run_keys(), trainer.run_ratios())
+            self.state = trainer.init_runs_ahead(trainer.run_keys(), trainer.run_ratios())
         if warm is not None:
             self.state = ckpt.apply_warm_start(self.state, warm)
             print(f"networks from {self.cfg.init_from} (epoch {info['epoch']}, "

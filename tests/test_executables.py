@@ -128,3 +128,45 @@ def test_loaded_in_another_process_with_and_after_the_jax_cache(tmp_path):
         p.unlink()  # JAX's cache still has the program
     assert run(cache) == (v, 0, 1)
     assert run(cache) == (v, 1, 0)
+
+
+class _Compiles:
+    """XLA compiles of programs named ``name`` while in the block (jax.monitoring)."""
+
+    def __init__(self, name: str):
+        self.name, self.n = name, 0
+        jax.monitoring.register_event_duration_secs_listener(self._on)
+
+    def _on(self, event, _seconds, fun_name="", **_kw):
+        if event == "/jax/core/compile/backend_compile_duration" and self.name in fun_name:
+            self.n += 1
+
+
+@pytest.mark.parametrize("stored", [False, True])
+def test_compiled_ahead_in_a_thread_the_call_compiles_nothing(tmp_path, stored):
+    """``compile_ahead`` lowers here and compiles in a thread, from abstract arguments; the call
+    with arrays of those shapes waits for it and compiles nothing, with the store off (JAX's
+    in-memory caches) and on (the stored program, written once)."""
+    old = executables.directory()
+    executables.use(tmp_path / "exe" if stored else None)
+    try:
+
+        def ahead_fn(x, y):
+            return jnp.cumsum(x) * y["s"]
+
+        f = executables.Stored(jax.jit(ahead_fn), "ahead", f"fp-{stored}")
+        x, y = jnp.arange(6.0), {"s": jnp.float32(3.0)}
+        compiles = _Compiles("ahead_fn")
+        t = f.compile_ahead(*jax.tree.map(lambda a: jax.ShapeDtypeStruct(a.shape, a.dtype), (x, y)))
+        assert t is not None
+        out = f(x, y)  # waits for the thread
+        assert not t.is_alive() and compiles.n == 1
+        np.testing.assert_array_equal(out, jnp.cumsum(x) * 3.0)
+        f(x, y)
+        assert compiles.n == 1 and f._cache_size() == 1
+        if stored:
+            assert len(_files(tmp_path / "exe")) == 1
+            g = executables.Stored(jax.jit(ahead_fn), "ahead", f"fp-{stored}")
+            assert g.compile_ahead(x, y) is None  # stored: its call loads it
+    finally:
+        executables.use(old)

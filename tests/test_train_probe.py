@@ -371,3 +371,42 @@ def test_options_this_xla_lacks_are_dropped_and_known_ones_kept():
         "xla_backend_optimization_level": "not-a-level"
     }
     assert known_options({}) == {}
+
+
+def test_programs_compiled_ahead_in_threads_train_alike():
+    """``init_runs_ahead`` (the CLI's start) lowers the first chunk's program and the eval
+    program from the abstract state while init runs in a thread, and compiles each in a thread
+    of its own: the chunk and eval calls compile neither again, and the state, metrics and eval
+    are bit for bit those of the same calls without it (``run_chunks`` compiles eval ahead too,
+    once per state shape)."""
+    import threading
+
+    from demoppo_jax.loop import run_chunks
+
+    cfg = dataclasses.replace(
+        SMALL, num_eval_envs=SMALL_PPO.num_envs, total_steps=4 * SMALL_PPO.batch_size
+    )
+    compiles = []
+
+    def on(event, _seconds, fun_name="", **_kw):
+        if event == "/jax/core/compile/backend_compile_duration":
+            compiles.append((fun_name, threading.current_thread() is threading.main_thread()))
+
+    jax.monitoring.register_event_duration_secs_listener(on)
+    plain, ahead = make_train(cfg), make_train(cfg)
+    state = ahead.init_runs_ahead(ahead.run_keys(), ahead.run_ratios())
+    new, m = ahead.chunk(jax.tree.map(jnp.copy, state), None)
+    ev = ahead.evaluate(new, jax.random.PRNGKey(5))
+    assert [c for c in compiles if c[0] == "jit(fn_pools)"] == [("jit(fn_pools)", False)]
+    # in threads: the init and eval programs; here only the small key programs of the calls
+    assert compiles.count(("jit(fn)", False)) == 2 and compiles.count(("jit(fn)", True)) == 2
+    # the eval program compiled ahead already, the chunk's too: neither compiles again
+    n = len(compiles)
+    run_chunks(ahead, jax.tree.map(jnp.copy, new), start_chunk=1, num_chunks=2)
+    assert not [c for c in compiles[n:] if c[0] in ("jit(fn)", "jit(fn_pools)")]
+
+    s0 = plain.init_runs(plain.run_keys(), plain.run_ratios())
+    new0, m0 = plain.chunk(jax.tree.map(jnp.copy, s0), None)
+    ev0 = plain.evaluate(new0, jax.random.PRNGKey(5))
+    for a, b in zip(jax.tree.leaves((state, new, m, ev)), jax.tree.leaves((s0, new0, m0, ev0))):
+        np.testing.assert_array_equal(a, b)
