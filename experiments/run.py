@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import shutil  # noqa: F401 - tests patch run.shutil.disk_usage (run_dir's free-space check)
 import sys
+import time
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -73,7 +74,9 @@ class RunSession(ConfigSteps, RunDirSteps, HostLoop):
         self.start_chunk, self.resume_epoch, self.step, self.skipped = 0, None, None, []
         self.stop_signal, self.time_limit_hit = None, False
         self.last = None  # the last logged chunk's result
-        self.first_chunk_s = None  # time to the first finished chunk, compile included
+        # from here (after the imports) to the first finished chunk: config, env, init, compile
+        self.t_session = time.perf_counter()
+        self.first_chunk_s = None
         self.code, self.error = 0, None
 
     def run(self) -> dict:

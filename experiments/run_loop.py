@@ -159,7 +159,7 @@ class HostLoop:
     def _on_chunk(self, res, state) -> None:
         self.logger.log_chunk(res)
         if self.last is None:
-            self.first_chunk_s = time.perf_counter() - self.t_start
+            self.first_chunk_s = time.perf_counter() - self.t_session
         self.last = res
         if self.limit is not None and time.perf_counter() - self.t_start >= self.limit:
             self.time_limit_hit = True
@@ -265,7 +265,8 @@ class HostLoop:
                    f"stored executables: {c['executables_loaded']} loaded, "
                    f"{c['executables_stored']} new")  # fmt: skip
         if self.first_chunk_s is not None:
-            print(f"first chunk after {self.first_chunk_s:.1f} s (compile included{how})")
+            print(f"first chunk after {self.first_chunk_s:.1f} s (config, init and compile "
+                  f"included{how})")
         self._print_eval()
         summary["exit_code"] = self.code
         return summary
