@@ -100,6 +100,20 @@ for e in hopper ant swimmer; do
   python -m experiments.attribution $R/attribution/runs/$e-attribution --out $R/attribution \
     --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution ($e)"
 done
+# swimmer: PPO's own updates and the policy's log std beside each form (reporting seeds, by epochs)
+python - "$R/attribution" <<'PY' && echo "wrote $R/attribution (swimmer updates)"
+import sys, pandas as pd
+out = sys.argv[1]
+d = pd.read_csv(f"{out}/runs/swimmer-attribution/metrics.csv.gz")
+d = d[d.seed >= 200]
+cols = ["train/policy_updates", "train/kl_stopped", "lfd/separate_updates",
+        "train/log_std_mean", "train/approx_kl"]
+rows = []
+for lo, hi in ((1, 10), (11, 30), (31, 70)):
+    g = d[(d.epoch >= lo) & (d.epoch <= hi)].groupby("variant")[cols].mean().round(3)
+    rows.append(g.assign(epochs=f"{lo}-{hi}").reset_index())
+pd.concat(rows)[["epochs", "variant", *cols]].to_csv(f"{out}/swimmer_updates.csv", index=False)
+PY
 # demonstrations that are not all good (2-core CPU; 80 % noisy episodes), beside the grid above
 python -m experiments.attribution $R/attribution/runs/hopper-mixed-noise1-80 \
   --reference $R/attribution/runs/hopper-attribution --out $R/attribution \
