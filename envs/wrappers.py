@@ -25,6 +25,8 @@
 from __future__ import annotations
 
 import functools
+import os
+import re
 
 import jax
 import jax.numpy as jnp
@@ -44,16 +46,32 @@ def strong(x):
     return jnp.asarray(x, dtype=jnp.result_type(x)) if isinstance(x, jax.Array) else x
 
 
+# XLA CPU options for every top-level program that steps an env (the chunks, eval, recording):
+# without the fusion emitters, at backend optimisation level 1, hopper's, swimmer's and ant's
+# chunks compile in half of XLA's default time or less and run no slower (bench/cpu_options.py;
+# other bits than XLA's defaults). An option that XLA_FLAGS names is left to XLA_FLAGS.
+CPU_STEP_OPTIONS = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 1}
+
+
+def _named_in_xla_flags(key: str) -> bool:
+    return re.search(rf"--{re.escape(key)}(=|\s|$)", os.environ.get("XLA_FLAGS", "")) is not None
+
+
 def compiler_options(env) -> dict | None:
-    """XLA compile options for a top-level program that steps ``env``: the
-    ``CPU_COMPILER_OPTIONS`` of its class (or of an env it wraps) on a CPU backend, less those
-    this XLA does not have (``known_options``), else None (XLA's defaults)."""
+    """XLA compile options for a top-level program that steps ``env`` on a CPU backend:
+    ``CPU_STEP_OPTIONS`` less those ``XLA_FLAGS`` names, updated by the ``CPU_COMPILER_OPTIONS``
+    of its class (or of an env it wraps; a None value drops that option), less those this XLA
+    does not have (``known_options``); None on other backends or when nothing is left."""
+    if jax.default_backend() != "cpu":
+        return None
+    options = {k: v for k, v in CPU_STEP_OPTIONS.items() if not _named_in_xla_flags(k)}
     while env is not None:
-        options = getattr(type(env), "CPU_COMPILER_OPTIONS", None)
-        if options is not None:
-            return known_options(options) if jax.default_backend() == "cpu" else None
+        own = getattr(type(env), "CPU_COMPILER_OPTIONS", None)
+        if own is not None:
+            options.update(own)
+            break
         env = getattr(env, "env", None)
-    return None
+    return known_options({k: v for k, v in options.items() if v is not None}) or None
 
 
 def env_jit(env, fun=None, **jit_kw):

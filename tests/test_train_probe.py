@@ -334,7 +334,7 @@ def test_initial_states_are_the_two_resets_of_reset_keys():
 def test_an_envs_cpu_compiler_options_reach_every_program_that_steps_it():
     """An env class's ``CPU_COMPILER_OPTIONS`` (JAKA's: no fusion emitters) are what the chunk,
     eval and demo-recording programs compile with, through any wrapper; other envs get None
-    (XLA's defaults). A real option with a value XLA refuses makes XLA name it, so each program
+    under the suite's XLA_FLAGS (which name every ``CPU_STEP_OPTIONS`` key). A real option with a value XLA refuses makes XLA name it, so each program
     shows it passed it."""
     from demoppo_jax import envs, recording
     from demoppo_jax.envs.probe import ProbeReach
@@ -359,6 +359,33 @@ def test_an_envs_cpu_compiler_options_reach_every_program_that_steps_it():
     rollout = recording._make_rollout(inner, lambda obs, k: obs, EP_LEN, inner.action_size)
     with pytest.raises(Exception, match="xla_backend_optimization_level"):
         rollout(jax.random.split(jax.random.PRNGKey(0), 2), jax.random.PRNGKey(1))
+
+
+@pytest.mark.skipif(not _ON_CPU, reason="CPU options")
+def test_cpu_step_options_yield_to_xla_flags_and_to_an_envs_own(monkeypatch):
+    """Programs that step an env get ``CPU_STEP_OPTIONS`` on a CPU, less what XLA_FLAGS names
+    (the suite's flags name both: its programs keep them); an env class's own options win, and
+    its None drops an option."""
+    from demoppo_jax import envs
+    from demoppo_jax.envs.wrappers import CPU_STEP_OPTIONS
+
+    probe = envs.make("probe_reach")
+    monkeypatch.setenv("XLA_FLAGS", "")
+    assert envs.compiler_options(probe) == known_options(CPU_STEP_OPTIONS)
+    monkeypatch.setenv("XLA_FLAGS", "--xla_backend_optimization_level=0 --xla_dump_to=/tmp/x")
+    expect = {k: v for k, v in CPU_STEP_OPTIONS.items() if k != "xla_backend_optimization_level"}
+    assert envs.compiler_options(probe) == (known_options(expect) or None)
+
+    class OwnReach(type(probe)):
+        CPU_COMPILER_OPTIONS = {"xla_backend_optimization_level": 2}
+
+    monkeypatch.setenv("XLA_FLAGS", "")
+    wrapped = envs.TrainingEnv(OwnReach(), EP_LEN)
+    assert envs.compiler_options(wrapped) == known_options(
+        {**CPU_STEP_OPTIONS, "xla_backend_optimization_level": 2}
+    )
+    OwnReach.CPU_COMPILER_OPTIONS = {"xla_backend_optimization_level": None}  # XLA's own level
+    assert envs.compiler_options(wrapped) == (known_options(expect) or None)
 
 
 def test_options_this_xla_lacks_are_dropped_and_known_ones_kept():

@@ -61,6 +61,11 @@ def default_config() -> dict[str, Any]:
 class InMoovReach(Env):
     """Single, unbatched InMoov reach env on MJX (jit/vmap-able ``reset`` and ``step``)."""
 
+    # CPU: XLA's default optimisation level (its epoch at level 1 is slower), no fusion
+    # emitters (bench/cpu_options.py)
+    CPU_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False,
+                            "xla_backend_optimization_level": None}  # fmt: skip
+
     def __init__(self, *, xml_path: str = C.SCENE_XML, **overrides: Any):
         """``overrides``: keys of ``default_config()`` (where each default and its meaning are),
         ``episode_length`` excepted (``envs.make`` hands it to the wrappers)."""

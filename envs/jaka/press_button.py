@@ -150,8 +150,10 @@ class JakaPressButton(Env):
 
     # XLA's CPU fusion emitters make MJX's kinematics along this arm's 7-body chain cost
     # exponentially more with depth: without them a physics step of 16 envs takes 0.32 ms, not
-    # 13.3 ms (docs/perf-notes.md). Other envs keep XLA's defaults (hopper, ant train faster so).
-    CPU_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+    # 13.3 ms (docs/perf-notes.md). XLA's optimisation level: at level 1 (``CPU_STEP_OPTIONS``)
+    # its epoch is slower (bench/cpu_options.py); None leaves the level to XLA.
+    CPU_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False,
+                            "xla_backend_optimization_level": None}  # fmt: skip
 
     def __init__(self, *, xml_path: str | None = None, **overrides: Any):
         """``overrides``: keys of ``default_config()`` (where each default and its meaning are),
