@@ -1,16 +1,17 @@
 """XLA CPU compile options for the training chunk and the eval program, env by env.
 
-For each ``--envs`` env (paper preset, 1 run, one epoch per chunk, the CLI's eval envs) in one
-process: the chunk's and the eval program's lowering, then per option set its XLA compile (wall
-and process CPU seconds), the min and all of ``--repeats`` calls from the same state, and
-whether the outputs are bit-identical to XLA's defaults (the first set). Option sets:
+For each ``--envs`` env (paper preset, ``--runs`` vmapped runs, one epoch per chunk, the CLI's
+eval envs) in one process: the chunk's and the eval program's lowering, then per option set
+its XLA compile (wall and process CPU seconds), the min and all of ``--repeats`` calls from
+the same state, and whether the outputs are bit-identical to XLA's defaults (the first set).
+Option sets:
 ``default`` (XLA's), ``nofusion`` (``xla_cpu_use_fusion_emitters=False``), ``O1+nofusion``
 (and ``xla_backend_optimization_level=1``: the library's ``CPU_STEP_OPTIONS``); ``--sets``
 picks and orders them. Each set is the whole option dict: the library's own choice
 (``envs.compiler_options``: ``CPU_STEP_OPTIONS`` and an env's ``CPU_COMPILER_OPTIONS``) is
 switched off here, so ``default`` is XLA's defaults for every env. Run it with XLA_FLAGS unset.
 
-    python bench/cpu_options.py --envs hopper,swimmer --repeats 3 --json out.json
+    python bench/cpu_options.py --envs hopper,swimmer --runs 1,10 --repeats 3 --json out.json
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ def _calls(compiled, args: tuple, repeats: int, donates: bool):
     return out, times
 
 
-def bench_env(name: str, sets: list[str], repeats: int) -> list[dict]:
+def bench_env(name: str, sets: list[str], repeats: int, runs: int = 1) -> list[dict]:
     from demoppo_jax import programs
     from demoppo_jax.config import TrainConfig
     from demoppo_jax.train import make_train
@@ -74,7 +75,7 @@ def bench_env(name: str, sets: list[str], repeats: int) -> list[dict]:
     if env is None:
         raise SystemExit(note)
     shape = dataclasses.replace(tp.preset_shape("paper", name), chunk_epochs=1)
-    cfg = tp.make_config(name, shape, int(env.episode_length))
+    cfg = tp.make_config(name, shape, int(env.episode_length), seeds=runs)
     cfg = dataclasses.replace(cfg, num_eval_envs=TrainConfig.num_eval_envs)
     trainer = make_train(cfg)
     state = jax.block_until_ready(trainer.init_runs(trainer.run_keys(), trainer.run_ratios()))
@@ -97,11 +98,26 @@ def bench_env(name: str, sets: list[str], repeats: int) -> list[dict]:
             out, times = _calls(compiled, args, repeats, donates)
             same = None if what not in ref else _bits(ref[what], out)
             ref.setdefault(what, out)
-            rows.append({"env": name, "program": what, "options": s, "compiler_options": SETS[s],
-                         "lower_s": lower_s, "compile_s": wall, "compile_cpu_s": cpu,
-                         "run_s": min(times), "run_s_all": times, "bits_as_default": same})
-            print(f"{name:9s} {what:5s} {s:12s} compile {wall:6.2f} s (cpu {cpu:6.2f}) "
-                  f"run {min(times):.3f} s {[round(t, 3) for t in times]} same={same}", flush=True)
+            rows.append(
+                {
+                    "env": name,
+                    "runs": runs,
+                    "program": what,
+                    "options": s,
+                    "compiler_options": SETS[s],
+                    "lower_s": lower_s,
+                    "compile_s": wall,
+                    "compile_cpu_s": cpu,
+                    "run_s": min(times),
+                    "run_s_all": times,
+                    "bits_as_default": same,
+                }
+            )
+            print(
+                f"{name:9s} {runs:3d} {what:5s} {s:12s} compile {wall:6.2f} s (cpu {cpu:6.2f}) "
+                f"run {min(times):.3f} s {[round(t, 3) for t in times]} same={same}",
+                flush=True,
+            )
             del compiled, out
     return rows
 
@@ -111,6 +127,7 @@ def main(argv=None) -> list[dict]:
     p.add_argument("--envs", default="hopper,swimmer,ant")
     p.add_argument("--sets", default=",".join(SETS), help=f"comma list of {', '.join(SETS)}")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--runs", default="1", help="vmapped runs per program, comma list")
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
     jax.config.update("jax_default_matmul_precision", "highest")  # as the CLI
@@ -120,19 +137,31 @@ def main(argv=None) -> list[dict]:
         p.error(f"--sets: unknown {bad}; allowed: {', '.join(SETS)}")
     rows = []
     for name in filter(None, a.envs.split(",")):
-        rows += bench_env(name, sets, a.repeats)
+        for r in (int(x) for x in a.runs.split(",") if x):
+            rows += bench_env(name, sets, a.repeats, r)
         if a.json:  # after every env, so a cut process keeps what it measured
             Path(a.json).write_text(json.dumps({"device": _device(), "jax": jax.__version__,
                                                 "xla_flags": os.environ.get("XLA_FLAGS", ""),
                                                 "rows": rows}, indent=1))  # fmt: skip
-    print(f"\ndevice: {_device()}; jax {jax.__version__}; "
-          f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}")
-    head = ["env", "program", "options", "compile s", "compile cpu s", "run s", "bits as default"]
-    body = [[r["env"], r["program"], r["options"], f"{r['compile_s']:.1f}",
+    print(
+        f"\ndevice: {_device()}; jax {jax.__version__}; "
+        f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}"
+    )
+    head = [
+        "env",
+        "runs",
+        "program",
+        "options",
+        "compile s",
+        "compile cpu s",
+        "run s",
+        "bits as default",
+    ]
+    body = [[r["env"], str(r["runs"]), r["program"], r["options"], f"{r['compile_s']:.1f}",
              f"{r['compile_cpu_s']:.1f}", f"{r['run_s']:.3f}",
              "-" if r["bits_as_default"] is None else str(r["bits_as_default"])]
             for r in rows]  # fmt: skip
-    print(tp.render_table(head, body, left=lambda i: i < 3))
+    print(tp.render_table(head, body, left=lambda i: i in (0, 2, 3)))
     return rows
 
 

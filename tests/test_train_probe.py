@@ -334,8 +334,8 @@ def test_initial_states_are_the_two_resets_of_reset_keys():
 def test_an_envs_cpu_compiler_options_reach_every_program_that_steps_it():
     """An env class's ``CPU_COMPILER_OPTIONS`` (JAKA's: no fusion emitters) are what the chunk,
     eval and demo-recording programs compile with, through any wrapper; other envs get None
-    under the suite's XLA_FLAGS (which name every ``CPU_STEP_OPTIONS`` key). A real option with a value XLA refuses makes XLA name it, so each program
-    shows it passed it."""
+    under the suite's XLA_FLAGS (which name every ``CPU_STEP_OPTIONS`` key). A real option with
+    a value XLA refuses makes XLA name it, so each program shows it passed it."""
     from demoppo_jax import envs, recording
     from demoppo_jax.envs.probe import ProbeReach
 
