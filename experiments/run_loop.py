@@ -265,8 +265,10 @@ class HostLoop:
                    f"stored executables: {c['executables_loaded']} loaded, "
                    f"{c['executables_stored']} new")  # fmt: skip
         if self.first_chunk_s is not None:
-            print(f"first chunk after {self.first_chunk_s:.1f} s (config, init and compile "
-                  f"included{how})")
+            print(
+                f"first chunk after {self.first_chunk_s:.1f} s (config, init and compile "
+                f"included{how})"
+            )
         self._print_eval()
         summary["exit_code"] = self.code
         return summary
