@@ -69,7 +69,7 @@ def bench_env(name: str, sets: list[str], repeats: int, runs: int = 1) -> list[d
     from demoppo_jax.config import TrainConfig
     from demoppo_jax.train import make_train
 
-    programs.compiler_options = lambda env: None  # each set below is the whole option dict
+    programs.compiler_options = lambda env, num_envs=None: None  # each set: the whole options
 
     env, note = tp.resolve_env(name, {})
     if env is None:

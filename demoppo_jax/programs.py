@@ -413,9 +413,12 @@ class Programs(PPO):
         return evaluate
 
     def _with_env_options(self, fn, name: str, eval_envs=False, **jit_kw) -> executables.Stored:
-        """``_stored(jit(fn))`` compiled with the env's ``compiler_options`` (nested calls go to
-        a plain jit: compile options are top-level only)."""
-        jitted, nested = _jit_pair(fn, compiler_options(self.env), **jit_kw)
+        """``_stored(jit(fn))`` compiled with the env's ``compiler_options`` for the envs it
+        steps side by side (nested calls go to a plain jit: compile options are top-level
+        only)."""
+        c = self.config
+        width = c.num_runs * (c.num_eval_envs if eval_envs else c.ppo.num_envs)
+        jitted, nested = _jit_pair(fn, compiler_options(self.env, width), **jit_kw)
         return self._stored(jitted, nested, name, eval_envs=eval_envs)
 
     def _stored(self, jitted, nested, name: str, eval_envs=False) -> executables.Stored:

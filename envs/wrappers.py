@@ -46,25 +46,30 @@ def strong(x):
     return jnp.asarray(x, dtype=jnp.result_type(x)) if isinstance(x, jax.Array) else x
 
 
-# XLA CPU options for every top-level program that steps an env (the chunks, eval, recording):
-# without the fusion emitters, at backend optimisation level 1, hopper's, swimmer's and ant's
-# chunks compile in half of XLA's default time or less and run no slower (bench/cpu_options.py;
-# other bits than XLA's defaults). An option that XLA_FLAGS names is left to XLA_FLAGS.
+# XLA CPU options for a top-level program that steps at most CPU_STEP_OPTIONS_MAX_ENVS envs side
+# by side (one paper-preset run: the CLI's default job): without the fusion emitters, at backend
+# optimisation level 1, hopper's, swimmer's and ant's chunks compile in half of XLA's default
+# time or less and run no slower; from 8 envs on (2 runs) XLA's defaults run 6-12 % faster
+# (bench/cpu_options.py). Other bits than XLA's defaults. XLA_FLAGS wins over both.
 CPU_STEP_OPTIONS = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 1}
+CPU_STEP_OPTIONS_MAX_ENVS = 4
 
 
 def _named_in_xla_flags(key: str) -> bool:
     return re.search(rf"--{re.escape(key)}(=|\s|$)", os.environ.get("XLA_FLAGS", "")) is not None
 
 
-def compiler_options(env) -> dict | None:
-    """XLA compile options for a top-level program that steps ``env`` on a CPU backend:
-    ``CPU_STEP_OPTIONS`` less those ``XLA_FLAGS`` names, updated by the ``CPU_COMPILER_OPTIONS``
-    of its class (or of an env it wraps; a None value drops that option), less those this XLA
-    does not have (``known_options``); None on other backends or when nothing is left."""
+def compiler_options(env, num_envs: int | None = None) -> dict | None:
+    """XLA compile options for a top-level program that steps ``num_envs`` copies of ``env``
+    side by side on a CPU backend: ``CPU_STEP_OPTIONS`` where ``num_envs`` is at most
+    ``CPU_STEP_OPTIONS_MAX_ENVS`` (None: not known, not used), less those ``XLA_FLAGS`` names,
+    updated by the ``CPU_COMPILER_OPTIONS`` of its class (or of an env it wraps; a None value
+    drops that option), less those this XLA does not have (``known_options``); None on other
+    backends or when nothing is left (XLA's defaults)."""
     if jax.default_backend() != "cpu":
         return None
-    options = {k: v for k, v in CPU_STEP_OPTIONS.items() if not _named_in_xla_flags(k)}
+    narrow = num_envs is not None and num_envs <= CPU_STEP_OPTIONS_MAX_ENVS
+    options = {k: v for k, v in CPU_STEP_OPTIONS.items() if narrow and not _named_in_xla_flags(k)}
     while env is not None:
         own = getattr(type(env), "CPU_COMPILER_OPTIONS", None)
         if own is not None:
@@ -74,10 +79,11 @@ def compiler_options(env) -> dict | None:
     return known_options({k: v for k, v in options.items() if v is not None}) or None
 
 
-def env_jit(env, fun=None, **jit_kw):
-    """``jax.jit`` with ``compiler_options(env)``, for a top-level program that steps ``env``;
-    ``@env_jit(env)`` as a decorator."""
-    jit = functools.partial(jax.jit, compiler_options=compiler_options(env), **jit_kw)
+def env_jit(env, fun=None, num_envs: int | None = None, **jit_kw):
+    """``jax.jit`` with ``compiler_options(env, num_envs)``, for a top-level program that steps
+    ``env``; ``@env_jit(env)`` as a decorator."""
+    options = compiler_options(env, num_envs)
+    jit = functools.partial(jax.jit, compiler_options=options, **jit_kw)
     return jit if fun is None else jit(fun)
 
 

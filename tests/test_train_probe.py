@@ -362,30 +362,43 @@ def test_an_envs_cpu_compiler_options_reach_every_program_that_steps_it():
 
 
 @pytest.mark.skipif(not _ON_CPU, reason="CPU options")
-def test_cpu_step_options_yield_to_xla_flags_and_to_an_envs_own(monkeypatch):
-    """Programs that step an env get ``CPU_STEP_OPTIONS`` on a CPU, less what XLA_FLAGS names
-    (the suite's flags name both: its programs keep them); an env class's own options win, and
-    its None drops an option."""
-    from demoppo_jax import envs
-    from demoppo_jax.envs.wrappers import CPU_STEP_OPTIONS
+def test_cpu_step_options_for_narrow_programs_yield_to_xla_flags_and_an_envs_own(monkeypatch):
+    """A CPU program that steps at most ``CPU_STEP_OPTIONS_MAX_ENVS`` envs gets
+    ``CPU_STEP_OPTIONS``, a wider one (or one of unknown width) XLA's defaults, each less what
+    XLA_FLAGS names (the suite's flags name both keys: its programs keep them); an env class's
+    own options win, and its None drops an option. The trainer's chunk and eval programs ask
+    for runs x their envs."""
+    from demoppo_jax import envs, programs
+    from demoppo_jax.envs.wrappers import CPU_STEP_OPTIONS, CPU_STEP_OPTIONS_MAX_ENVS
 
     probe = envs.make("probe_reach")
     monkeypatch.setenv("XLA_FLAGS", "")
-    assert envs.compiler_options(probe) == known_options(CPU_STEP_OPTIONS)
+    narrow = CPU_STEP_OPTIONS_MAX_ENVS
+    assert envs.compiler_options(probe, narrow) == known_options(CPU_STEP_OPTIONS)
+    assert envs.compiler_options(probe, narrow + 1) is None
+    assert envs.compiler_options(probe) is None
     monkeypatch.setenv("XLA_FLAGS", "--xla_backend_optimization_level=0 --xla_dump_to=/tmp/x")
     expect = {k: v for k, v in CPU_STEP_OPTIONS.items() if k != "xla_backend_optimization_level"}
-    assert envs.compiler_options(probe) == (known_options(expect) or None)
+    assert envs.compiler_options(probe, narrow) == (known_options(expect) or None)
 
     class OwnReach(type(probe)):
         CPU_COMPILER_OPTIONS = {"xla_backend_optimization_level": 2}
 
     monkeypatch.setenv("XLA_FLAGS", "")
     wrapped = envs.TrainingEnv(OwnReach(), EP_LEN)
-    assert envs.compiler_options(wrapped) == known_options(
+    assert envs.compiler_options(wrapped, narrow) == known_options(
         {**CPU_STEP_OPTIONS, "xla_backend_optimization_level": 2}
     )
+    assert envs.compiler_options(wrapped, narrow + 1) == {"xla_backend_optimization_level": 2}
     OwnReach.CPU_COMPILER_OPTIONS = {"xla_backend_optimization_level": None}  # XLA's own level
-    assert envs.compiler_options(wrapped) == (known_options(expect) or None)
+    assert envs.compiler_options(wrapped, narrow) == (known_options(expect) or None)
+
+    asked = []
+    monkeypatch.setattr(programs, "compiler_options", lambda env, n=None: asked.append(n))
+    cfg = dataclasses.replace(SMALL, seeds=3, num_eval_envs=2)
+    t = make_train(cfg, env=envs.TrainingEnv(probe, EP_LEN))
+    t.chunk, t.evaluate  # noqa: B018 - building the programs asks for their options
+    assert sorted(asked) == sorted([3 * cfg.ppo.num_envs] * 2 + [3 * 2])
 
 
 def test_options_this_xla_lacks_are_dropped_and_known_ones_kept():
