@@ -1,7 +1,7 @@
 """A ``Trainer``'s runs and their compiled programs, over ``ppo``'s pure epoch.
 
 A run starts with ``init`` (and the method's ``pretrain``) and scans its epochs
-(``run_epochs``). ``chunk`` is jit(vmap(scan(epoch))) over the runs (seeds x swept settings);
+(``run_epochs``). ``chunk`` is jit(vmap(scan(epoch))) over the runs (``utils.over_runs``);
 ``init_runs`` and ``evaluate`` are their batched start and evaluation. Their MJX resets come
 from one shared reset program (``resets``), the chunks' reset pools from ``chunk_pools``. Each
 program is kept on disk (``executables``), so a second start skips its trace and compile.
@@ -21,7 +21,7 @@ from demoppo_jax import acting, executables
 from demoppo_jax.envs.wrappers import compiler_options, known_options, strong
 from demoppo_jax.guidance.base import DemoFrames
 from demoppo_jax.ppo import PPO, TrainingState
-from demoppo_jax.utils import keep_where
+from demoppo_jax.utils import keep_where, over_runs
 
 # CPU compile options for programs that run once (a plain init) or a few times per chunk for a
 # few milliseconds (the MJX reset): a start waits for their compile, not their run (hopper's
@@ -317,7 +317,7 @@ class Programs(PPO):
         reset pools from the shared reset program (``chunk_pools``) when ``_pools_outside``,
         else refreshed inside. ``chunk.lower(state, demos)`` lowers the program it calls;
         ``chunk.args(state, demos)`` gives (that program, its arguments)."""
-        n = self.config.chunk_epochs
+        n, r = self.config.chunk_epochs, self.config.num_runs
 
         def fn(ts, d):
             return self.run_epochs(ts, d, n)
@@ -331,14 +331,14 @@ class Programs(PPO):
 
         kw = dict(donate_argnums=0)
         if self.mesh is None:
-            outside = self._with_env_options(jax.vmap(fn_pools, in_axes=(0, None, 0, 0)),
+            outside = self._with_env_options(over_runs(fn_pools, r, (0, None, 0, 0)),
                                              "chunk-pools", **kw)  # fmt: skip
         else:
             shard = self.state_shardings(self.abstract_state())
             rep = NamedSharding(self.mesh, PartitionSpec())
             kw.update(in_shardings=(shard, rep), out_shardings=(shard, rep))
             outside = None
-        inside = self._with_env_options(jax.vmap(fn, in_axes=(0, None)), "chunk", **kw)
+        inside = self._with_env_options(over_runs(fn, r, (0, None)), "chunk", **kw)
 
         def args(ts, demos):
             if self._pools_outside(ts):  # False with a mesh (no outside program)
@@ -377,7 +377,8 @@ class Programs(PPO):
         (``evaluate.stored``: jit(vmap(eval)); with a mesh, one program that resets too)."""
 
         def fn(ts, keys, initial):
-            return jax.vmap(self.evaluate_one)(ts.policy_params, ts.normalizer, keys, initial)
+            one = over_runs(self.evaluate_one, self.config.num_runs)
+            return one(ts.policy_params, ts.normalizer, keys, initial)
 
         jitted = self._with_env_options(fn, "evaluate", eval_envs=True)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
@@ -9,3 +11,20 @@ import jax.numpy as jnp
 def keep_where(cond: jax.Array, old, new):
     """``old`` where ``cond`` (a masked update), else ``new``; leaf by leaf."""
     return jax.tree.map(lambda o, n: jnp.where(cond, o, n), old, new)
+
+
+def over_runs(fn, num_runs: int, in_axes=0):
+    """``jax.vmap(fn, in_axes)`` over the runs axis; for one run, ``fn`` of that run's slices
+    (arguments of axis None as they are) with the axis given back to its outputs: a vmap of
+    size 1 still batches MJX's dynamic slices into gathers (hopper's 1-run epoch on a CPU:
+    1.3 vs 2.0 s)."""
+    if num_runs != 1:
+        return jax.vmap(fn, in_axes=in_axes)
+
+    @functools.wraps(fn)  # its name: the program's
+    def one(*args):
+        axes = in_axes if isinstance(in_axes, (tuple, list)) else (in_axes,) * len(args)
+        args = [a if ax is None else jax.tree.map(lambda x: x[0], a) for a, ax in zip(args, axes)]
+        return jax.tree.map(lambda x: x[None], fn(*args))
+
+    return one
