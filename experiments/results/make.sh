@@ -114,7 +114,10 @@ for lo, hi in ((1, 10), (11, 30), (31, 70)):
     rows.append(g.assign(epochs=f"{lo}-{hi}").reset_index())
 pd.concat(rows)[["epochs", "variant", *cols]].to_csv(f"{out}/swimmer_updates.csv", index=False)
 PY
-# demonstrations that are not all good (2-core CPU; 80 % noisy episodes), beside the grid above
-python -m experiments.attribution $R/attribution/runs/hopper-mixed-noise1-80 \
-  --reference $R/attribution/runs/hopper-attribution --out $R/attribution \
-  --name hopper-mixed-noise1-80 --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution (mixed)"
+# demonstrations that are not all good (2-core CPU; 80 % and 50 % noisy episodes), beside the grid
+for share in 80 50; do
+  python -m experiments.attribution $R/attribution/runs/hopper-mixed-noise1-$share \
+    --reference $R/attribution/runs/hopper-attribution --out $R/attribution \
+    --name hopper-mixed-noise1-$share --tune-seeds 0-4 > /dev/null \
+    && echo "wrote $R/attribution (mixed, $share %)"
+done
