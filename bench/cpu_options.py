@@ -69,15 +69,18 @@ def bench_env(name: str, sets: list[str], repeats: int, runs: int = 1) -> list[d
     from demoppo_jax.config import TrainConfig
     from demoppo_jax.train import make_train
 
-    programs.compiler_options = lambda env, num_envs=None: None  # each set: the whole options
-
     env, note = tp.resolve_env(name, {})
     if env is None:
         raise SystemExit(note)
     shape = dataclasses.replace(tp.preset_shape("paper", name), chunk_epochs=1)
     cfg = tp.make_config(name, shape, int(env.episode_length), seeds=runs)
     cfg = dataclasses.replace(cfg, num_eval_envs=TrainConfig.num_eval_envs)
-    trainer = make_train(cfg)
+    own, programs.compiler_options = programs.compiler_options, lambda env, num_envs=None: None
+    try:  # each set below is the whole option dict
+        trainer = make_train(cfg)
+        trainer.chunk, trainer.evaluate  # noqa: B018 - their jits take the options when built
+    finally:
+        programs.compiler_options = own
     state = jax.block_until_ready(trainer.init_runs(trainer.run_keys(), trainer.run_ratios()))
     program, chunk_args = trainer.chunk.args(state, trainer.demos)
     t0 = time.perf_counter()

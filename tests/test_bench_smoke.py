@@ -208,3 +208,31 @@ def test_pool_paths_and_compile_passes_benches_run(tmp_path):
     found = [s for n, s in passes["key_events"].values() if n > 0]
     assert found and 0 < max(found) <= passes["compile_s"]
     assert passes["lower_s"] > 0 and len(passes["top_events"]) == 3
+
+
+@pytest.mark.timeout(300)
+def test_cpu_options_bench_compares_option_sets(tmp_path):
+    """``bench/cpu_options.py`` on probe_reach: a row per runs x program x option set, each
+    compiled and called; under the suite's XLA_FLAGS (no fusion emitters already) the
+    ``nofusion`` set is the default's program, bit for bit. The library's own options are back
+    afterwards."""
+    from demoppo_jax import programs
+
+    own = programs.compiler_options
+    spec = importlib.util.spec_from_file_location(
+        "bench_cpu_options", ROOT / "bench" / "cpu_options.py"
+    )
+    bench = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = bench
+    spec.loader.exec_module(bench)
+    out = tmp_path / "o.json"
+    argv = ["--envs", "probe_reach", "--runs", "1,2", "--repeats", "1", "--sets",
+            "default,nofusion", "--json", str(out)]  # fmt: skip
+    rows = bench.main(argv)
+    assert [(r["runs"], r["program"], r["options"]) for r in rows] == [
+        (n, p, s) for n in (1, 2) for s in ("default", "nofusion") for p in ("chunk", "eval")
+    ]
+    assert all(r["compile_s"] > 0 and r["run_s"] > 0 for r in rows)
+    assert [r["bits_as_default"] for r in rows if r["options"] == "nofusion"] == [True] * 4
+    assert json.loads(out.read_text())["rows"] == json.loads(json.dumps(rows))
+    assert programs.compiler_options is own
