@@ -114,6 +114,27 @@ for lo, hi in ((1, 10), (11, 30), (31, 70)):
     rows.append(g.assign(epochs=f"{lo}-{hi}").reset_index())
 pd.concat(rows)[["epochs", "variant", *cols]].to_csv(f"{out}/swimmer_updates.csv", index=False)
 PY
+# swimmer: the calibrated variant at looser PPO target KLs (choosing seeds 0-4, 2-core CPU)
+python - "$R/attribution" <<'PY' && echo "wrote $R/attribution (swimmer target KL)"
+import sys, pandas as pd
+out = sys.argv[1]
+d = pd.read_csv(f"{out}/runs/swimmer-kl/metrics.csv.gz")
+last = d.epoch.max()
+rows = []
+for v, g in d.groupby("variant", sort=False):
+    per = g.groupby("seed").agg(train_auc=("train/episode_return", "mean"),
+                                eval_auc=("eval/episode_reward", "mean"),
+                                updates=("train/policy_updates", "mean"),
+                                kl_stop=("train/kl_stopped", "mean"))
+    end = g[g.epoch > 0.9 * last].groupby("seed")
+    per["train_final"] = end["train/episode_return"].mean()
+    per["eval_final"] = end["eval/episode_reward"].mean()
+    r = {"variant": v, "target_kl": g["ppo.target_kl"].iloc[0], "seeds": len(per)}
+    for c in ("train_auc", "train_final", "eval_auc", "eval_final", "updates", "kl_stop"):
+        r.update({c: per[c].mean(), f"{c}_min": per[c].min(), f"{c}_max": per[c].max()})
+    rows.append(r)
+pd.DataFrame(rows).round(3).to_csv(f"{out}/swimmer_kl.csv", index=False)
+PY
 # demonstrations that are not all good (2-core CPU; 80 % and 50 % noisy episodes), beside the grid
 for share in 80 50; do
   python -m experiments.attribution $R/attribution/runs/hopper-mixed-noise1-$share \
