@@ -53,6 +53,12 @@ def strong(x):
 # (bench/cpu_options.py). Other bits than XLA's defaults. XLA_FLAGS wins over both.
 CPU_STEP_OPTIONS = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 1}
 CPU_STEP_OPTIONS_MAX_ENVS = 4
+# an env's CPU_COMPILER_OPTIONS where level 1 runs its epoch slower (JAKA, InMoov): no fusion
+# emitters at any width, XLA's own optimisation level
+CPU_NO_FUSION_XLA_LEVEL = {
+    "xla_cpu_use_fusion_emitters": False,
+    "xla_backend_optimization_level": None,
+}
 
 
 def _named_in_xla_flags(key: str) -> bool:

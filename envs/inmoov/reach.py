@@ -37,6 +37,7 @@ from mujoco import mjx
 
 from demoppo_jax.envs import registry, rendering
 from demoppo_jax.envs.inmoov import constants as C
+from demoppo_jax.envs.wrappers import CPU_NO_FUSION_XLA_LEVEL
 
 _F32 = jnp.float32
 
@@ -61,10 +62,7 @@ def default_config() -> dict[str, Any]:
 class InMoovReach(Env):
     """Single, unbatched InMoov reach env on MJX (jit/vmap-able ``reset`` and ``step``)."""
 
-    # CPU: XLA's default optimisation level (its epoch at level 1 is slower), no fusion
-    # emitters (bench/cpu_options.py)
-    CPU_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False,
-                            "xla_backend_optimization_level": None}  # fmt: skip
+    CPU_COMPILER_OPTIONS = CPU_NO_FUSION_XLA_LEVEL  # its epoch at level 1 is slower
 
     def __init__(self, *, xml_path: str = C.SCENE_XML, **overrides: Any):
         """``overrides``: keys of ``default_config()`` (where each default and its meaning are),

@@ -58,6 +58,7 @@ from mujoco import mjx
 
 from demoppo_jax.envs import registry, rendering
 from demoppo_jax.envs.jaka import constants as C
+from demoppo_jax.envs.wrappers import CPU_NO_FUSION_XLA_LEVEL
 
 _F32 = jnp.float32
 
@@ -152,8 +153,7 @@ class JakaPressButton(Env):
     # exponentially more with depth: without them a physics step of 16 envs takes 0.32 ms, not
     # 13.3 ms (docs/perf-notes.md). XLA's optimisation level: at level 1 (``CPU_STEP_OPTIONS``)
     # its epoch is slower (bench/cpu_options.py); None leaves the level to XLA.
-    CPU_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False,
-                            "xla_backend_optimization_level": None}  # fmt: skip
+    CPU_COMPILER_OPTIONS = CPU_NO_FUSION_XLA_LEVEL
 
     def __init__(self, *, xml_path: str | None = None, **overrides: Any):
         """``overrides``: keys of ``default_config()`` (where each default and its meaning are),
