@@ -15,9 +15,9 @@ def keep_where(cond: jax.Array, old, new):
 
 def over_runs(fn, num_runs: int, in_axes=0):
     """``jax.vmap(fn, in_axes)`` over the runs axis; for one run, ``fn`` of that run's slices
-    (arguments of axis None as they are) with the axis given back to its outputs: a vmap of
-    size 1 still batches MJX's dynamic slices into gathers (hopper's 1-run epoch on a CPU:
-    1.3 vs 2.0 s)."""
+    (arguments of axis None as they are) with the axis given back to its outputs: a size-1 vmap
+    runs slower (hopper's 1-run epoch on a CPU, with ``CPU_STEP_OPTIONS``: 1.17 vs 1.42 s,
+    bench/results/compile-cpu/paper_speed-runs1-2-7d1f550-vs-f1e852b.json)."""
     if num_runs != 1:
         return jax.vmap(fn, in_axes=in_axes)
 
