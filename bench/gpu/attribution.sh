@@ -9,6 +9,8 @@
 #   again on the same (warm) machine: the run in /tmp/attr continues; on a fresh one, with
 #          DEADLINE=... RESUME=runs/attr/hopper-attribution bash bench/gpu/attribution.sh
 #   PRELUDE=/dev/null DEADLINE=$(( $(date +%s) + 300 )) STEPS=8000 SEEDS='[0,1]' bash bench/gpu/attribution.sh
+#   a mixed-demonstration grid: VARIANT=mixed SEEDS=[200,...] JOB=ant-mixed-noise1-80
+#     DEMOS=demos/ant/ppo100-noise1-80.npz DEMO_EXTRA="mix.share=0.8 mix.policy=noise mix.noise_std=1.0"
 source ${PRELUDE:-bench/gpu/prelude.sh}
 ENV_NAME=${ENV_NAME:-hopper}; OUT=${OUT:-/tmp/attribution-out}; JOB=${JOB:-$ENV_NAME-attribution}
 STEPS=${STEPS:-1000000}; SEEDS=${SEEDS:-[0,1,2,3,4,200,201,202,203,204,205,206,207,208,209]}
@@ -25,7 +27,7 @@ esac
 if [ -z "${RESUME:-}" ] && [ ! -f $DEMOS ]; then
   t0=$SECONDS
   JAX_PLATFORMS=cpu python3 -m experiments.make_demos env=$ENV_NAME $EXPERT episodes=100 \
-    out=$DEMOS > $OUT/$JOB-demos.log 2>&1
+    ${DEMO_EXTRA:-} out=$DEMOS > $OUT/$JOB-demos.log 2>&1
   echo "demos: exit $? after $((SECONDS - t0)) s" | tee -a $OUT/$JOB-demos.log
 fi
 [ -f $DEMOS ] && echo "demos: $DEMOS $(sha256sum $DEMOS | cut -c1-16)"
