@@ -96,7 +96,7 @@ PY
 report $R/brax/calib-runs --out $R/brax/calib
 report $R/brax/calib-runs --metric eval --out $R/brax/calib/eval
 # Attribution (GPU, one program of the variants x seeds 0-4 + 200-209): which part earns the gain
-for e in hopper ant swimmer; do
+for e in hopper ant swimmer humanoid; do
   python -m experiments.attribution $R/attribution/runs/$e-attribution --out $R/attribution \
     --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution ($e)"
 done
@@ -142,3 +142,6 @@ for share in 80 50; do
     --name hopper-mixed-noise1-$share --tune-seeds 0-4 > /dev/null \
     && echo "wrote $R/attribution (mixed, $share %)"
 done
+python -m experiments.attribution $R/attribution/runs/ant-mixed-noise1-80 \
+  --reference $R/attribution/runs/ant-attribution --out $R/attribution \
+  --name ant-mixed-noise1-80 --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution (ant mixed, 80 %)"
