@@ -5,6 +5,8 @@
     python -m experiments.make_demos env=hopper expert.checkpoint=runs/hopper/x  # record only
     python -m experiments.make_demos env=ant expert.checkpoint=demos/ant/expert_ppo/policy
     python -m experiments.make_demos env=jaka expert.algo=scripted  # hand-written expert
+    python -m experiments.make_demos env=hopper expert.algo=sac expert.checkpoint=demos/hopper/expert_sac \
+        mix.share=0.5 mix.policy=checkpoint mix.checkpoint=runs/hopper/weak  # half from a weak policy
 
 The dataset goes to ``demos/<env>/expert.npz`` (``out=`` to change); the expert is kept in
 ``demos/<env>/expert_<algo>/`` so the demos can be regenerated (a PPO expert's policy alone is
@@ -221,8 +223,10 @@ def make_demos(cfg: DictConfig) -> Path:
         policy, steps = _ppo_policy(expert_dir)
     elif algo == "sac":
         policy, steps = _sac_policy(expert_dir, env)
-    t1 = time.perf_counter()
     n_bad = round(cfg.mix.share * cfg.episodes)
+    bad_policy, bad_info = (_bad_policy(cfg.mix, policy, env.action_size, name) if n_bad
+                            else (None, {}))  # fmt: skip
+    t1 = time.perf_counter()
     rec = recording.record_episodes(
         env,
         policy,
@@ -234,7 +238,7 @@ def make_demos(cfg: DictConfig) -> Path:
     mix = {}
     if n_bad:
         bad = recording.record_episodes(
-            env, _bad_policy(cfg.mix, policy, env.action_size), num_episodes=n_bad,
+            env, bad_policy, num_episodes=n_bad,
             key=jax.random.PRNGKey(cfg.seed + 2), max_parallel=cfg.max_parallel, progress=True,
         )  # fmt: skip
         mix = {"share": float(cfg.mix.share), "policy": cfg.mix.policy, "bad_episodes": n_bad,
@@ -242,6 +246,7 @@ def make_demos(cfg: DictConfig) -> Path:
                "bad_return_mean": float(np.mean(bad["episode_returns"]))}  # fmt: skip
         if cfg.mix.policy == "noise":
             mix["noise_std"] = float(cfg.mix.noise_std)
+        mix.update(bad_info)
         rec = mix_episodes(rec, bad, np.random.default_rng(cfg.seed))
     returns = rec.pop("episode_returns")
     ds = demos.from_arrays(
@@ -282,7 +287,7 @@ def make_demos(cfg: DictConfig) -> Path:
     return out
 
 
-MIX_POLICIES = ("noise", "random")
+MIX_POLICIES = ("noise", "random", "checkpoint")
 
 
 def _check_mix(mix) -> None:
@@ -292,23 +297,50 @@ def _check_mix(mix) -> None:
         raise UserError(f"mix.policy must be one of {', '.join(MIX_POLICIES)}, got {mix.policy!r}")
     if not (isinstance(mix.noise_std, (int, float)) and mix.noise_std > 0):
         raise UserError(f"mix.noise_std must be > 0, got {mix.noise_std!r}")
+    step = mix.checkpoint_step
+    if mix.policy != "checkpoint":
+        if mix.checkpoint is not None or step is not None:
+            raise UserError(f"mix.checkpoint and mix.checkpoint_step are for mix.policy=checkpoint, "
+                            f"got mix.policy={mix.policy}")  # fmt: skip
+        return
+    if not mix.checkpoint:
+        raise UserError("mix.policy=checkpoint needs mix.checkpoint=<a run directory or an "
+                        "exported policy of this env>")  # fmt: skip
+    if not Path(mix.checkpoint).exists():
+        raise UserError(f"mix.checkpoint={mix.checkpoint} does not exist")
+    if step is not None and (isinstance(step, bool) or not isinstance(step, int) or step < 0):
+        raise UserError(f"mix.checkpoint_step must be a checkpoint's epoch (an int >= 0) or null, "
+                        f"got {step!r}")  # fmt: skip
 
 
-def _bad_policy(mix, expert, action_size: int):
-    """The bad episodes' policy: the expert's action plus N(0, noise_std^2) noise, or uniform
-    actions (the recorder clips to [-1, 1])."""
+def _bad_policy(mix, expert, action_size: int, env_name: str):
+    """(policy, header fields) of the bad episodes: the expert's action plus N(0, noise_std^2)
+    noise, uniform actions (the recorder clips to [-1, 1]), or another trained policy of this env
+    (deterministic, e.g. an early checkpoint)."""
     import jax
 
     if mix.policy == "random":
-        return lambda obs, key: jax.random.uniform(key, (obs.shape[0], action_size), minval=-1.0,
-                                                   maxval=1.0)  # fmt: skip
+        return (lambda obs, key: jax.random.uniform(key, (obs.shape[0], action_size), minval=-1.0,
+                                                    maxval=1.0)), {}  # fmt: skip
+    if mix.policy == "checkpoint":
+        from demoppo_jax import checkpoint as ckpt
+
+        try:
+            fn, trainer, info = ckpt.load_policy(mix.checkpoint, step=mix.checkpoint_step)
+        except ckpt.CheckpointError as e:
+            raise UserError(f"mix.checkpoint={mix.checkpoint}: {e}") from None
+        if trainer.config.env != env_name:
+            raise UserError(f"mix.checkpoint={mix.checkpoint} is a {trainer.config.env!r} policy, "
+                            f"not {env_name!r}")  # fmt: skip
+        return (lambda obs, key: fn(obs)), {"checkpoint": str(mix.checkpoint),
+                                            "checkpoint_train_steps": int(info["train_steps"])}
 
     def noisy(obs, key):
         k_exp, k_noise = jax.random.split(key)
         a = expert(obs, k_exp)
         return a + mix.noise_std * jax.random.normal(k_noise, a.shape)
 
-    return noisy
+    return noisy, {}
 
 
 def mix_episodes(good: dict, bad: dict, rng: np.random.Generator) -> dict:

@@ -66,17 +66,25 @@ def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
         assert ds3.meta["expert"]["train_steps"] == ds.meta["expert"]["train_steps"]
         # demonstrations that are not all good: 2 of 4 episodes from a bad policy, in a random
         # episode order, described in the header
-        for policy in ("random", "noise"):
+        for policy in ("random", "noise", "checkpoint"):
             out4 = tmp_path / f"mixed_{policy}.npz"
+            weak = [f"mix.checkpoint={tmp_path / 'expert'}"] if policy == "checkpoint" else []
             make_demos.main(["env=probe_reach", f"expert.checkpoint={policy_dir}", "episodes=4",
                              f"out={out4}", "mix.share=0.5", f"mix.policy={policy}",
-                             "mix.noise_std=0.5"])  # fmt: skip
+                             "mix.noise_std=0.5", *weak])  # fmt: skip
             ds4 = demos.load(out4, env="probe_reach")
             mix = ds4.meta["expert"]["mix"]
             assert ds4.meta["num_episodes"] == 4 and ds4.num_frames == 4 * 8
             assert mix["policy"] == policy and mix["bad_episodes"] == 2 and mix["share"] == 0.5
             assert ("noise_std" in mix) == (policy == "noise")
-            assert mix["bad_return_mean"] < mix["expert_return_mean"]
+            if policy == "checkpoint":  # the expert's own run as the "weak" policy: its actions
+                assert mix["checkpoint"] == str(tmp_path / "expert")
+                assert mix["checkpoint_train_steps"] == ds.meta["expert"]["train_steps"]
+                fn, _, _ = ckpt.load_policy(policy_dir)
+                np.testing.assert_allclose(np.asarray(ds4.action),
+                                           np.asarray(fn(np.asarray(ds4.obs))), atol=1e-6)
+            else:
+                assert mix["bad_return_mean"] < mix["expert_return_mean"]
             ids = np.asarray(ds4.episode_id)
             assert sorted(set(ids.tolist())) == [0, 1, 2, 3] and np.all(np.diff(ids) >= 0)
     assert "demos:" in capsys.readouterr().out
@@ -98,13 +106,18 @@ def test_bad_algo_and_missing_checkpoint(tmp_path):
 
 @pytest.mark.parametrize("arg,match", [
     ("mix.share=1.0", "mix.share must be in [0, 1), got 1.0"),
-    ("mix.policy=bad", "mix.policy must be one of noise, random, got 'bad'"),
+    ("mix.policy=bad", "mix.policy must be one of noise, random, checkpoint, got 'bad'"),
     ("mix.noise_std=0", "mix.noise_std must be > 0, got 0"),
+    ("mix.policy=checkpoint", "mix.policy=checkpoint needs mix.checkpoint=<a run directory"),
+    ("mix.checkpoint=runs/x", "mix.checkpoint and mix.checkpoint_step are for mix.policy=checkpoint"),
+    ("mix.policy=checkpoint mix.checkpoint=/no/such/run", "mix.checkpoint=/no/such/run does not exist"),
+    ("mix.policy=checkpoint mix.checkpoint=. mix.checkpoint_step=-1",
+     "mix.checkpoint_step must be a checkpoint's epoch (an int >= 0) or null, got -1"),
     ("episodes=0", "episodes must be >= 1, got 0"),
 ])  # fmt: skip
 def test_bad_mix_and_counts_are_refused_before_recording(tmp_path, capsys, arg, match):
     with pytest.raises(SystemExit):
-        make_demos.main(["env=probe_reach", arg, f"out={tmp_path / 'x.npz'}"])
+        make_demos.main(["env=probe_reach", *arg.split(), f"out={tmp_path / 'x.npz'}"])
     assert match in capsys.readouterr().err and not (tmp_path / "x.npz").exists()
 
 

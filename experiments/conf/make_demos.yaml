@@ -11,8 +11,11 @@ overwrite: false       # replace an existing dataset (out) or train over an exis
 mix:                   # demonstrations that are not all good (recorded in the file's header)
   share: 0.0           # share of the episodes from the bad policy, in [0, 1) (0: all expert)
   policy: noise        # noise: the expert's action + Gaussian noise (sigma noise_std), clipped |
-                       # random: uniform actions in [-1, 1]
+                       # random: uniform actions in [-1, 1] | checkpoint: another policy's
+                       # deterministic actions (mix.checkpoint: a weaker run of this env)
   noise_std: 1.0       # the noise's sigma (policy=noise)
+  checkpoint: null     # policy=checkpoint: a run directory or exported policy of this env
+  checkpoint_step: null  # policy=checkpoint: that run's checkpoint epoch (null: the newest)
 expert:
   algo: ppo            # ppo: our trainer, `massive` preset | sac: Brax's SAC on our MJX env |
                        # scripted: the env's hand-written expert (jaka), no training
