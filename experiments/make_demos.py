@@ -271,17 +271,21 @@ def make_demos(cfg: DictConfig) -> Path:
         )
     )
     mean = float(ds.meta["return_mean"])
+    expert_mean = mix.get("expert_return_mean", mean)  # a mix is judged by its expert episodes
     floor = cfg.expert.min_return if cfg.expert.min_return is not None else MIN_RETURN.get(name)
-    if floor is not None and mean < floor:
+    if floor is not None and expert_mean < floor:
         warnings.warn(
-            f"expert mean return {mean:.1f} is below {floor:g} for {name}: the demos "
+            f"expert mean return {expert_mean:.1f} is below {floor:g} for {name}: the demos "
             "may be weak (train longer: expert.total_steps=...)",
             stacklevel=1,
         )
-        print(f"WARNING: expert mean return {mean:.1f} < {floor:g} (weak expert)", file=sys.stderr)
+        print(f"WARNING: expert mean return {expert_mean:.1f} < {floor:g} (weak expert)",
+              file=sys.stderr)  # fmt: skip
+    bad = (f"; {mix['bad_episodes']} from the {mix['policy']} policy, return "
+           f"{mix['bad_return_mean']:.1f}, expert's {expert_mean:.1f}") if mix else ""
     print(
         f"demos: {out.absolute()} ({ds.num_frames} frames, {cfg.episodes} episodes, "
-        f"return {mean:.1f} ± {float(ds.meta['return_std']):.1f}; recorded in "
+        f"return {mean:.1f} ± {float(ds.meta['return_std']):.1f}{bad}; recorded in "
         f"{time.perf_counter() - t1:.0f}s, expert trained in {train_s:.0f}s)"
     )
     return out

@@ -87,7 +87,10 @@ def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
                 assert mix["bad_return_mean"] < mix["expert_return_mean"]
             ids = np.asarray(ds4.episode_id)
             assert sorted(set(ids.tolist())) == [0, 1, 2, 3] and np.all(np.diff(ids) >= 0)
-    assert "demos:" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "demos:" in out
+    if algo == "ppo":
+        assert "; 2 from the checkpoint policy, return " in out
 
 
 def test_bad_algo_and_missing_checkpoint(tmp_path):
