@@ -61,6 +61,7 @@ REFERENCE_QUESTIONS = (
     ("K-means H = 0.5 over tuned PPO", "kmeans_h05", "ppo_tuned@ref"),
     ("td_positive over tuned PPO", "none_tdpos", "ppo_tuned@ref"),
     ("selection none: these demonstrations over the reference's", "none", "none@ref"),
+    ("K-means H = 0.9: these over the reference's", "kmeans_h09", "kmeans_h09@ref"),
     ("K-means H = 0.5: these over the reference's", "kmeans_h05", "kmeans_h05@ref"),
     ("td_positive: these over the reference's", "none_tdpos", "none_tdpos@ref"),
 )  # fmt: skip

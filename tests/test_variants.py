@@ -232,6 +232,15 @@ def test_attribution_report_chooses_on_the_tuning_seeds_only(reach_demos, tmp_pa
     assert [r.split(",")[0].split(" (")[0] for r in rows] == ["ppo", "ppo_b", "none",
                                                               "bcaux_loss_a"]  # fmt: skip
     assert all(",2," in r for r in rows)  # two reporting seeds each
+    # beside a reference grid (here itself): its variants join as @ref, tuned PPO is its own
+    # choice, and a variant against its own runs is a tie: P = 0.5 (its interval resamples)
+    attribution.analyse(str(run_dir), str(tmp_path / "out"), "0-1", 200, 0, False,
+                        reference=str(run_dir), name="mixed")  # fmt: skip
+    q = {r.split(",")[0]: r for r in (tmp_path / "out" / "mixed_questions.csv").read_text()
+         .splitlines()[1:]}  # fmt: skip
+    tie = q["selection none: these demonstrations over the reference's"]
+    assert ",none,none@ref," in tie and tie.count('"0.50 [') == 3
+    assert "selection none over tuned PPO" in q and "@ref" in q["selection none over tuned PPO"]
 
 
 def test_method_names_come_from_the_registry(tmp_path):
