@@ -135,6 +135,41 @@ for v, g in d.groupby("variant", sort=False):
     rows.append(r)
 pd.DataFrame(rows).round(3).to_csv(f"{out}/swimmer_kl.csv", index=False)
 PY
+# swimmer: the same on the reporting seeds 200-209 (2-core CPU), with rliable's IQM and P(X > Y)
+python - "$R/attribution" <<'PY' && echo "wrote $R/attribution (swimmer target KL, seeds 200-209)"
+import sys, pandas as pd
+from demoppo_jax.experiments import stats
+out = sys.argv[1]
+d = pd.read_csv(f"{out}/runs/swimmer-kl-fresh/metrics.csv.gz")
+last = d.epoch.max()
+per = {}
+for v, g in d.groupby("variant", sort=False):
+    p = g.groupby("seed").agg(train_auc=("train/episode_return", "mean"),
+                              eval_auc=("eval/episode_reward", "mean"),
+                              updates=("train/policy_updates", "mean"),
+                              kl_stop=("train/kl_stopped", "mean"))
+    p["eval_final"] = g[g.epoch > 0.9 * last].groupby("seed")["eval/episode_reward"].mean()
+    per[v] = (g["ppo.target_kl"].iloc[0], p)
+cols = ("train_auc", "eval_auc", "eval_final")
+rows = []
+for v, (kl, p) in per.items():
+    r = {"variant": v, "target_kl": kl, "seeds": len(p), "updates": p.updates.mean(),
+         "kl_stop": p.kl_stop.mean()}
+    for c in cols:
+        r.update(zip((f"{c}_iqm", f"{c}_lo", f"{c}_hi"), stats.iqm({"x": p[[c]].to_numpy()})["x"]))
+    rows.append(r)
+for x, y in (("kmeans_h1_kl03", "kmeans_h1"), ("kmeans_h1_kl03", "ppo"), ("kmeans_h1", "ppo"),
+             ("kmeans_h1_kl10", "kmeans_h1_kl03")):
+    px, py = per[x][1], per[y][1]
+    r = {"variant": f"P({x} > {y})", "seeds": len(px)}
+    for c in cols:
+        pair = {"q": (px[[c]].to_numpy(), py[[c]].to_numpy())}
+        r.update(zip((f"{c}_iqm", f"{c}_lo", f"{c}_hi"),
+                     stats.probability_of_improvement(pair)["q"]))
+        r[f"{c}_seeds_x_ahead"] = int((px[c] > py[c].reindex(px.index)).sum())
+    rows.append(r)
+pd.DataFrame(rows).round(3).to_csv(f"{out}/swimmer_kl_fresh.csv", index=False)
+PY
 # demonstrations that are not all good (2-core CPU; 80 % and 50 % noisy episodes), beside the grid
 for share in 80 50; do
   python -m experiments.attribution $R/attribution/runs/hopper-mixed-noise1-$share \
