@@ -78,3 +78,23 @@ def two_cpu_devices_env() -> dict:
     XLA_FLAGS)."""
     flags = f"{os.environ['XLA_FLAGS']} --xla_force_host_platform_device_count=2"
     return dict(os.environ, XLA_FLAGS=flags, JAX_PLATFORMS="cpu")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _compile_caches_as_found(request):
+    """No test module leaves JAX's persistent cache or the stored executables on for the next
+    one (its compiles would be cache hits, and compile counts would depend on file order)."""
+    from jax.experimental.compilation_cache import compilation_cache as cc
+
+    from demoppo_jax import executables
+
+    keys = ("jax_compilation_cache_dir", "jax_enable_compilation_cache")
+    before = {k: getattr(jax.config, k) for k in keys}, executables.directory()
+    yield
+    after = {k: getattr(jax.config, k) for k in keys}, executables.directory()
+    if after != before:
+        request.node.warn(pytest.PytestWarning(f"compile caches left as {after}, were {before}"))
+        for k, v in before[0].items():
+            jax.config.update(k, v)
+        executables.use(before[1])
+        cc.reset_cache()
