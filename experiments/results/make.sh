@@ -180,3 +180,6 @@ done
 python -m experiments.attribution $R/attribution/runs/ant-mixed-noise1-80 \
   --reference $R/attribution/runs/ant-attribution --out $R/attribution \
   --name ant-mixed-noise1-80 --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution (ant mixed, 80 %)"
+python -m experiments.attribution $R/attribution/runs/hopper-weak-80 \
+  --reference $R/attribution/runs/hopper-attribution --out $R/attribution \
+  --name hopper-weak-80 --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution (weak policy, 80 %)"
