@@ -54,6 +54,7 @@ __all__ = [
     "META_KEY",
     "DemoDataset",
     "DemoDatasetError",
+    "bad_frames",
     "compute_checksum",
     "default_path",
     "from_arrays",
@@ -482,6 +483,16 @@ def from_arrays(
         "sha256": compute_checksum(arrays),
     }
     return _to_dataset(arrays, _json_normalize(meta, f"{where}: metadata"))
+
+
+def bad_frames(dataset: DemoDataset) -> np.ndarray | None:
+    """[N] bool: the frames of the episodes a mixed dataset's header lists as not the
+    expert's (``expert.mix.bad_episode_ids``, written by ``make_demos mix.share=...``); None
+    when the header lists none."""
+    ids = ((dataset.meta.get("expert") or {}).get("mix") or {}).get("bad_episode_ids")
+    if ids is None:
+        return None
+    return np.isin(np.asarray(dataset.episode_id), np.asarray(ids, np.int64))
 
 
 def default_path(env_name: str, root: str | os.PathLike = "demos") -> Path:

@@ -247,7 +247,7 @@ def make_demos(cfg: DictConfig) -> Path:
         if cfg.mix.policy == "noise":
             mix["noise_std"] = float(cfg.mix.noise_std)
         mix.update(bad_info)
-        rec = mix_episodes(rec, bad, np.random.default_rng(cfg.seed))
+        rec, mix["bad_episode_ids"] = mix_episodes(rec, bad, np.random.default_rng(cfg.seed))
     returns = rec.pop("episode_returns")
     ds = demos.from_arrays(
         **rec,
@@ -347,9 +347,10 @@ def _bad_policy(mix, expert, action_size: int, env_name: str):
     return noisy, {}
 
 
-def mix_episodes(good: dict, bad: dict, rng: np.random.Generator) -> dict:
+def mix_episodes(good: dict, bad: dict, rng: np.random.Generator) -> tuple[dict, list[int]]:
     """Two recordings' episodes in one random order (so the held-out last frames mix both),
-    episode ids renumbered; ``episode_returns`` follows the order."""
+    episode ids renumbered; ``episode_returns`` follows the order. Also returns the new ids
+    of ``bad``'s episodes."""
     eps = [(rec, e) for rec in (good, bad) for e in range(len(rec["episode_returns"]))]
     order = rng.permutation(len(eps))
     parts = {k: [] for k in good if k != "episode_returns"}
@@ -363,7 +364,7 @@ def mix_episodes(good: dict, bad: dict, rng: np.random.Generator) -> dict:
         returns.append(rec["episode_returns"][e])
     out = {k: np.concatenate(v) for k, v in parts.items()}
     out["episode_returns"] = np.asarray(returns)
-    return out
+    return out, sorted(int(n) for n, i in enumerate(order) if eps[i][0] is bad)
 
 
 def shipped_expert(env_name: str, root: str | os.PathLike = "demos") -> Path | None:

@@ -10,6 +10,7 @@ import pytest
 from demoppo_jax import checkpoint as ckpt
 from demoppo_jax import demos
 from demoppo_jax.experiments import make_demos
+from demoppo_jax.guidance.base import frames_from_dataset
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
@@ -40,6 +41,7 @@ def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
     assert ds.num_frames == 3 * 8 and ds.meta["num_episodes"] == 3
     assert ds.meta["expert"]["algo"] == algo and ds.meta["expert"]["train_steps"] > 0
     assert np.isfinite(ds.meta["return_mean"])
+    assert demos.bad_frames(ds) is None and frames_from_dataset(ds).bad is None  # not a mix
     if algo == "sac":
         assert (tmp_path / "expert" / "learning_curve.png").is_file()
     # Regenerate from the saved expert: same policy, same seed -> identical frames.
@@ -87,6 +89,12 @@ def test_tiny_expert_roundtrip(tmp_path, algo, capsys):
                 assert mix["bad_return_mean"] < mix["expert_return_mean"]
             ids = np.asarray(ds4.episode_id)
             assert sorted(set(ids.tolist())) == [0, 1, 2, 3] and np.all(np.diff(ids) >= 0)
+            bad_ids = mix["bad_episode_ids"]  # the bad episodes' new ids, and their frames
+            assert len(bad_ids) == 2 and set(bad_ids) <= {0, 1, 2, 3}
+            np.testing.assert_array_equal(demos.bad_frames(ds4), np.isin(ids, bad_ids))
+            np.testing.assert_array_equal(frames_from_dataset(ds4).bad, np.isin(ids, bad_ids))
+            returns = np.asarray(ds4.meta["episode_returns"])
+            assert np.mean(returns[bad_ids]) == pytest.approx(mix["bad_return_mean"], rel=1e-5)
     out = capsys.readouterr().out
     assert "demos:" in out
     if algo == "ppo":

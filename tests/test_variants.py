@@ -158,6 +158,25 @@ def test_selection_none_keeps_the_frames_kmeans_would_judge(tiny):
     assert float(n_aux.mask.sum()) == 8 and 0 < float(k_aux.mask.sum()) < 8
 
 
+
+def test_a_mixed_dataset_logs_the_kept_share_of_bad_and_expert_frames(tiny):
+    """Frames flagged bad (here those with obs[0] > 0) are counted apart: the share of the
+    sampled bad / expert frames the K-means filter keeps, by hand from the rows it returns."""
+    cfg = LfDConfig(ratio=0.5, num_clusters=3, threshold_mode="absolute", threshold=1.2)
+    net, pp, vp, norm, e_obs, d = tiny
+    flagged = (tiny[0], pp, vp, norm, e_obs, d.replace(bad=(d.obs[:, 0] > 0).astype(jnp.float32)))
+    aux, m = _batch(flagged, cfg)
+    plain, m0 = _batch(tiny, cfg)
+    np.testing.assert_array_equal(aux.mask, plain.mask)  # the flag changes nothing else
+    assert "lfd/selected_frac_bad" not in m0
+    bad = np.asarray(aux.obs[:, 0] > 0, np.float32)
+    active, mask = (np.arange(aux.mask.shape[0]) < 8).astype(np.float32), np.asarray(aux.mask)
+    for key, b in (("bad", bad), ("good", 1 - bad)):
+        assert (active * b).sum() > 0
+        assert float(m[f"lfd/selected_frac_{key}"]) == pytest.approx(
+            (mask * b).sum() / (active * b).sum())
+    assert 0 < float(m["lfd/selected_frac_bad"]) + float(m["lfd/selected_frac_good"]) < 2
+
 def test_variant_grid_equals_the_variants_trained_apart(reach_demos):
     """Each named variant of one program == that variant trained alone with static settings."""
     cfg = dataclasses.replace(BASE, variants=VARIANTS)
@@ -192,21 +211,24 @@ def test_rliable_statistics_by_hand():
     assert p["same"][0] == pytest.approx(0.5) and p["same"][1] < 0.5 < p["same"][2]
 
 
-def _save_reach_demos(frames, path: Path) -> None:
-    """The probe's demo frames as a dataset file (episodes of 32 frames) for the CLI."""
+def _save_reach_demos(frames, path: Path, bad_episodes=None) -> None:
+    """The probe's demo frames as a dataset file (episodes of 32 frames) for the CLI; with
+    ``bad_episodes``, a mixed dataset whose header lists those episodes as bad."""
     n = frames.obs.shape[0]
+    mix = {} if bad_episodes is None else {"expert": {"mix": {"bad_episode_ids": bad_episodes}}}
     demos_io.save(demos_io.from_arrays(
         np.asarray(frames.obs), np.asarray(frames.next_obs), np.asarray(frames.action),
         np.asarray(frames.reward), np.zeros(n, bool), np.arange(n) % 32 == 31,
-        np.arange(n) // 32, env="probe_reach",
+        np.arange(n) // 32, env="probe_reach", **mix,
     ), path)  # fmt: skip
 
 
 def test_attribution_report_chooses_on_the_tuning_seeds_only(reach_demos, tmp_path):
     """A variant grid trained through the run session, then ``experiments.attribution``: the
-    tuned choices come from seeds 0-1, every table row from seeds 200-201."""
+    tuned choices come from seeds 0-1, every table row from seeds 200-201. The dataset is
+    a mix: the kept share of its bad and expert frames gets columns (selection none: all)."""
     path = tmp_path / "demos.npz"
-    _save_reach_demos(reach_demos, path)
+    _save_reach_demos(reach_demos, path, bad_episodes=[0, 2])
     run_dir = tmp_path / "grid"
     variants = {"ppo": {"lfd": {"ratio": 0.0}}, "ppo_b": {"lfd": {"ratio": 0.0},
                 "ppo": {"policy_lr": 1e-2}}, "none": {"lfd": {"selection": "none"}},
@@ -232,6 +254,10 @@ def test_attribution_report_chooses_on_the_tuning_seeds_only(reach_demos, tmp_pa
     assert [r.split(",")[0].split(" (")[0] for r in rows] == ["ppo", "ppo_b", "none",
                                                               "bcaux_loss_a"]  # fmt: skip
     assert all(",2," in r for r in rows)  # two reporting seeds each
+    header = (tmp_path / "out" / "probe_reach_table.csv").read_text().splitlines()[0]
+    assert header.endswith("selected of bad frames,selected of expert frames")
+    by_origin = {r.split(",")[0].split(" (")[0]: r.rsplit(",", 2)[1:] for r in rows}
+    assert by_origin["none"] == ["1.00", "1.00"] and by_origin["ppo"] == ["n/a", "n/a"]
     # beside a reference grid (here itself): its variants join as @ref, tuned PPO is its own
     # choice, and a variant against its own runs is a tie: P = 0.5 (its interval resamples)
     attribution.analyse(str(run_dir), str(tmp_path / "out"), "0-1", 200, 0, False,

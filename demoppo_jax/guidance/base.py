@@ -26,6 +26,7 @@ class DemoFrames:
     action: jax.Array  # [N, action_size] in [-1, 1]
     reward: jax.Array  # [N]
     terminated: jax.Array  # [N] float
+    bad: jax.Array | None = None  # [N] float, 1.0 = from an episode the file marks bad (mixes)
 
 
 @struct.dataclass
@@ -148,10 +149,14 @@ def holdout_mismatch(cfg: LfDConfig, networks, policy_params, normalizer, demos:
 
 def frames_from_dataset(dataset) -> DemoFrames:
     """``demoppo_jax.demos.DemoDataset`` -> the trainer's ``DemoFrames``."""
+    from demoppo_jax.demos import bad_frames
+
+    bad = bad_frames(dataset)
     return DemoFrames(
         obs=jnp.asarray(dataset.obs, jnp.float32),
         next_obs=jnp.asarray(dataset.next_obs, jnp.float32),
         action=jnp.asarray(dataset.action, jnp.float32),
         reward=jnp.asarray(dataset.reward, jnp.float32),
         terminated=jnp.asarray(dataset.terminated, jnp.float32),
+        bad=None if bad is None else jnp.asarray(bad, jnp.float32),
     )

@@ -405,7 +405,9 @@ class Guidance:
 class Composition(Guidance):
     """A method from one ``Selection``, one ``Weight`` and one ``UpdateForm`` (module
     docstring). Logs lfd/ratio, lfd/sampled, lfd/selected, lfd/selected_frac and
-    lfd/dp_advantage (the counted rows' mean weight) beside its parts' own metrics."""
+    lfd/dp_advantage (the counted rows' mean weight) beside its parts' own metrics; on a
+    mixed dataset also lfd/selected_frac_bad and lfd/selected_frac_good (the share of the
+    sampled frames of bad / of expert episodes that count)."""
 
     selection: ClassVar[Selection | str] = "lfd.selection"
     weight: ClassVar[Weight | str] = "lfd.advantage"
@@ -430,6 +432,11 @@ class Composition(Guidance):
             "lfd/selected_frac": n_sel / jnp.maximum(sel.n_active, 1.0),
             "lfd/dp_advantage": jnp.sum(mask * w) / jnp.maximum(n_sel, 1.0),
         })  # fmt: skip
+        if sel.frames.bad is not None:
+            for name, b in (("bad", sel.frames.bad), ("good", 1.0 - sel.frames.bad)):
+                n = jnp.sum(sel.active * b)  # NaN when none of them was sampled
+                metrics[f"lfd/selected_frac_{name}"] = jnp.where(
+                    n > 0, jnp.sum(mask * b) / jnp.maximum(n, 1.0), jnp.nan)
         for _, m in weighed.values():
             metrics.update(m)
         raw = demo_target(cfg, net, sel.frames.action, hp)  # selected on the recorded actions
