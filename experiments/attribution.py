@@ -64,10 +64,13 @@ REFERENCE_QUESTIONS = (
     ("K-means H = 0.9: these over the reference's", "kmeans_h09", "kmeans_h09@ref"),
     ("K-means H = 0.5: these over the reference's", "kmeans_h05", "kmeans_h05@ref"),
     ("td_positive: these over the reference's", "none_tdpos", "none_tdpos@ref"),
-    # PPO's target KL beside the separate steps (variant=guided_kl against the attribution grid)
-    ("calibrated at target KL 0.03 over itself at 0.01", "kmeans_h1_kl03", "kmeans_h1@ref"),
-    ("calibrated at target KL 0.1 over itself at 0.01", "kmeans_h1_kl10", "kmeans_h1@ref"),
+    # PPO's target KL beside the separate steps (variant=guided_kl, with kmeans_h1 at Table 2's
+    # 0.01 on the same demonstrations, against the attribution grid)
+    ("calibrated at target KL 0.03 over itself at 0.01", "kmeans_h1_kl03", "kmeans_h1"),
+    ("calibrated at target KL 0.1 over itself at 0.01", "kmeans_h1_kl10", "kmeans_h1"),
     ("calibrated at target KL 0.1 over 0.03", "kmeans_h1_kl10", "kmeans_h1_kl03"),
+    ("calibrated at 0.01: these demonstrations over the reference's", "kmeans_h1", "kmeans_h1@ref"),
+    ("calibrated at target KL 0.01 over tuned PPO", "kmeans_h1", "ppo_tuned@ref"),
     ("calibrated at target KL 0.03 over tuned PPO", "kmeans_h1_kl03", "ppo_tuned@ref"),
     ("calibrated at target KL 0.1 over tuned PPO", "kmeans_h1_kl10", "ppo_tuned@ref"),
 )  # fmt: skip
@@ -290,7 +293,8 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
 
 CURVES = ("ppo", "ppo_tuned", "kmeans_h1", "none", "kmeans_h09", "kmeans_h05", "none_tdpos",
           "bcaux_sep", "bcaux_loss_tuned", "paper", "kmeans_h1_kl03", "kmeans_h1_kl10",
-          "ppo_tuned@ref", "none@ref", "kmeans_h09@ref", "kmeans_h05@ref", "none_tdpos@ref")  # fmt: skip
+          "ppo_tuned@ref", "none@ref", "kmeans_h09@ref", "kmeans_h05@ref",
+          "none_tdpos@ref")  # fmt: skip
 
 
 def _plot(out: Path, env: str, test: dict, chosen: dict, base: str, poi: dict) -> None:

@@ -5,8 +5,9 @@
     python -m experiments.make_demos env=hopper expert.checkpoint=runs/hopper/x  # record only
     python -m experiments.make_demos env=ant expert.checkpoint=demos/ant/expert_ppo/policy
     python -m experiments.make_demos env=jaka expert.algo=scripted  # hand-written expert
-    python -m experiments.make_demos env=hopper expert.algo=sac expert.checkpoint=demos/hopper/expert_sac \
-        mix.share=0.5 mix.policy=checkpoint mix.checkpoint=runs/hopper/weak  # half from a weak policy
+    python -m experiments.make_demos env=hopper expert.algo=sac \
+        expert.checkpoint=demos/hopper/expert_sac mix.share=0.5 mix.policy=checkpoint \
+        mix.checkpoint=runs/hopper/weak  # half of the episodes from a weak policy
 
 The dataset goes to ``demos/<env>/expert.npz`` (``out=`` to change); the expert is kept in
 ``demos/<env>/expert_<algo>/`` so the demos can be regenerated (a PPO expert's policy alone is
@@ -304,8 +305,8 @@ def _check_mix(mix) -> None:
     step = mix.checkpoint_step
     if mix.policy != "checkpoint":
         if mix.checkpoint is not None or step is not None:
-            raise UserError(f"mix.checkpoint and mix.checkpoint_step are for mix.policy=checkpoint, "
-                            f"got mix.policy={mix.policy}")  # fmt: skip
+            raise UserError(f"mix.checkpoint and mix.checkpoint_step are for "
+                            f"mix.policy=checkpoint, got mix.policy={mix.policy}")  # fmt: skip
         return
     if not mix.checkpoint:
         raise UserError("mix.policy=checkpoint needs mix.checkpoint=<a run directory or an "

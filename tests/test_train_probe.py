@@ -432,13 +432,16 @@ def test_programs_compiled_ahead_in_threads_train_alike():
         if event == "/jax/core/compile/backend_compile_duration":
             compiles.append((fun_name, threading.current_thread() is threading.main_thread()))
 
+    from demoppo_jax import executables
+
+    # compile counts need compiles: neither cache may be on (an earlier test's programs)
+    assert executables.directory() is None and not jax.config.jax_compilation_cache_dir, (
+        jax.config.jax_compilation_cache_dir, executables.directory())
     jax.monitoring.register_event_duration_secs_listener(on)
     plain, ahead = make_train(cfg), make_train(cfg)
     state = ahead.init_runs_ahead(ahead.run_keys(), ahead.run_ratios())
     new, m = ahead.chunk(jax.tree.map(jnp.copy, state), None)
     ev = ahead.evaluate(new, jax.random.PRNGKey(5))
-    from demoppo_jax import executables
-
     caches = (jax.config.jax_compilation_cache_dir, executables.directory())
     assert [c for c in compiles if c[0] == "jit(fn_pools)"] == [("jit(fn_pools)", False)], (
         compiles, caches)
