@@ -183,3 +183,48 @@ python -m experiments.attribution $R/attribution/runs/ant-mixed-noise1-80 \
 python -m experiments.attribution $R/attribution/runs/hopper-weak-80 \
   --reference $R/attribution/runs/hopper-attribution --out $R/attribution \
   --name hopper-weak-80 --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution (weak policy, 80 %)"
+python -m experiments.attribution $R/attribution/runs/hopper-random-80 \
+  --reference $R/attribution/runs/hopper-attribution --out $R/attribution \
+  --name hopper-random-80 --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution (random policy, 80 %)"
+# which frames the filter keeps, by origin, per 100 k steps (mean over seeds of the epochs' shares)
+python - "$R/attribution" <<'PY' && echo "wrote $R/attribution (kept share by origin)"
+import sys
+import pandas as pd
+out, rows = sys.argv[1], []
+for name in ("hopper-weak-80-origin", "hopper-random-80"):
+    d = pd.read_csv(f"{out}/runs/{name}/metrics.csv.gz")
+    d = d[d["lfd_ratio"] > 0].assign(block=lambda x: (x["env_steps"] - 1) // 100_000)
+    per_seed = d.groupby(["variant", "block", "seed"])[
+        ["lfd/selected_frac_bad", "lfd/selected_frac_good", "train/episode_return"]].mean()
+    g = per_seed.groupby(["variant", "block"]).mean().reset_index()
+    for _, r in g.iterrows():
+        rows.append({"demonstrations": name, "variant": r["variant"],
+                     "env steps": f"{int(r['block']) * 100}-{int(r['block']) * 100 + 100} k",
+                     "kept of bad frames": r["lfd/selected_frac_bad"],
+                     "kept of expert frames": r["lfd/selected_frac_good"],
+                     "train return": r["train/episode_return"]})
+pd.DataFrame(rows).round(3).to_csv(f"{out}/kept_by_origin.csv", index=False)
+PY
+python -m experiments.attribution $R/attribution/runs/hopper-kl \
+  --reference $R/attribution/runs/hopper-attribution --out $R/attribution \
+  --name hopper-kl --tune-seeds 0-4 > /dev/null && echo "wrote $R/attribution (hopper target KL)"
+# the target-KL choice on the choosing seeds 0-4 (mean over seeds of the run's mean return), with
+# each setting's updates per epoch: PPO's of 40, the separate steps' of 40
+python - "$R/attribution" <<'PY' && echo "wrote $R/attribution (hopper target KL, choice)"
+import sys
+import pandas as pd
+out = sys.argv[1]
+d = pd.read_csv(f"{out}/runs/hopper-kl/kl/metrics.csv.gz")
+d = pd.concat([d, pd.read_csv(f"{out}/runs/hopper-kl/control/metrics.csv.gz")])
+cols = {"train/episode_return": "train AUC", "train/kl_stopped": "KL-stop rate",
+        "train/policy_updates": "PPO updates", "lfd/separate_updates": "separate updates"}
+rows = []
+for seeds, sel in (("0-4 (choosing)", d["seed"] < 5), ("200-209 (reporting)", d["seed"] >= 200)):
+    g = d[sel].groupby(["variant", "seed"])[list(cols)].mean().groupby("variant").mean()
+    for v, r in g.iterrows():
+        rows.append({"seeds": seeds, "variant": v, **{cols[c]: r[c] for c in cols}})
+t = pd.DataFrame(rows).round(3)
+best = t[t["seeds"].str.startswith("0-4")].sort_values("train AUC").iloc[-1]["variant"]
+t["chosen"] = t["variant"] == best
+t.to_csv(f"{out}/hopper-kl_choice.csv", index=False)
+PY
