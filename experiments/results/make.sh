@@ -193,7 +193,7 @@ import pandas as pd
 out, rows = sys.argv[1], []
 for name in ("hopper-weak-80-origin", "hopper-random-80"):
     d = pd.read_csv(f"{out}/runs/{name}/metrics.csv.gz")
-    d = d[d["lfd_ratio"] > 0].assign(block=lambda x: (x["env_steps"] - 1) // 100_000)
+    d = d[d["variant"] == "kmeans_h09"].assign(block=lambda x: (x["env_steps"] - 1) // 100_000)
     per_seed = d.groupby(["variant", "block", "seed"])[
         ["lfd/selected_frac_bad", "lfd/selected_frac_good", "train/episode_return"]].mean()
     g = per_seed.groupby(["variant", "block"]).mean().reset_index()
