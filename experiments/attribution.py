@@ -154,6 +154,14 @@ def _parts(run: rep.Run) -> str:
     return f"{sel} · {c.get('lfd.advantage')} · {form.get(c.get('lfd.term'), c.get('lfd.term'))}"
 
 
+def _mean_of(runs: list[rep.Run], col: str) -> float:
+    """Mean over ``runs`` of each run's mean of ``col`` over the epochs that logged it (NaN
+    where no run did)."""
+    vals = [np.nanmean(c) for r in runs
+            if col in r.columns and np.isfinite(c := r.columns[col]).any()]  # fmt: skip
+    return float(np.mean(vals)) if vals else np.nan
+
+
 def _fmt(t: tuple[float, float, float], nd: int = 0) -> str:
     return f"{t[0]:.{nd}f} [{t[1]:.{nd}f}, {t[2]:.{nd}f}]"
 
@@ -215,19 +223,14 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
               "eval AUC (IQM)", "eval final (IQM)", f"steps to 50 % / {base}'s",
               f"P(> {base}) on train AUC", "selected fraction", "KL-stop rate"]  # fmt: skip
     # on a mixed dataset: the share of the sampled bad / expert frames kept, by origin
-    origins = [o for o in ("bad", "good")
-               if any(f"lfd/selected_frac_{o}" in r.columns for v in test.values() for r in v)]
-    header += [f"selected of {'bad' if o == 'bad' else 'expert'} frames" for o in origins]
+    origins = {c: label for c, label in (("lfd/selected_frac_bad", "bad"),
+                                         ("lfd/selected_frac_good", "expert"))
+               if any(c in r.columns for v in test.values() for r in v)}  # fmt: skip
+    header += [f"selected of {label} frames" for label in origins.values()]
     rows, md = [], []
-
-    def mean_of(runs, col):  # over the runs' epochs that logged it; NaN when none did
-        vals = [np.nanmean(c) for r in runs
-                if col in r.columns and np.isfinite(c := r.columns[col]).any()]  # fmt: skip
-        return float(np.mean(vals)) if vals else np.nan
-
     for k in [v for v in test if v not in chosen]:
         r0 = test[k][0]
-        sel = mean_of(test[k], "lfd/selected_frac")
+        sel = _mean_of(test[k], "lfd/selected_frac")
         kl = np.nanmean([np.nanmean(r.columns["train/kl_stopped"]) for r in test[k]])
         r50 = ratio50.get(k)
         tag = " (PPO tuned)" if k == chosen.get(base_alias) else (
@@ -237,8 +240,7 @@ def analyse(path: str, out: str, tune_text: str, reps: int, seed: int, plots: bo
             (f"{r50[0]:.2f} [{r50[1]:.2f}, {r50[2]:.2f}]" if r50 else "n/a"),
             "—" if k == base else _fmt(poi[k], 2),
             "n/a" if r0.ratio == 0 else f"{sel:.2f}", f"{kl:.2f}",
-        ] + [("n/a" if np.isnan(x := mean_of(test[k], f"lfd/selected_frac_{o}")) else f"{x:.2f}")
-             for o in origins]  # fmt: skip
+        ] + [("n/a" if np.isnan(x := _mean_of(test[k], c)) else f"{x:.2f}") for c in origins]
         rows.append(cells)
         md.append("| " + " | ".join(str(c) for c in cells) + " |")
     rep._csv(outp / f"{stem}_table.csv", header, rows)

@@ -442,9 +442,7 @@ def test_programs_compiled_ahead_in_threads_train_alike():
     state = ahead.init_runs_ahead(ahead.run_keys(), ahead.run_ratios())
     new, m = ahead.chunk(jax.tree.map(jnp.copy, state), None)
     ev = ahead.evaluate(new, jax.random.PRNGKey(5))
-    caches = (jax.config.jax_compilation_cache_dir, executables.directory())
-    assert [c for c in compiles if c[0] == "jit(fn_pools)"] == [("jit(fn_pools)", False)], (
-        compiles, caches)
+    assert [c for c in compiles if c[0] == "jit(fn_pools)"] == [("jit(fn_pools)", False)], compiles
     # in threads: the init and eval programs; here only the small key programs of the calls
     assert compiles.count(("jit(fn)", False)) == 2 and compiles.count(("jit(fn)", True)) == 2
     # the eval program compiled ahead already, the chunk's too: neither compiles again
